@@ -1,0 +1,190 @@
+"""Rollout buffer for the policy-gradient family: a fixed number of steps per env, or complete episodes."""
+
+from typing import Literal, NamedTuple
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import BaseBuffer
+
+CriticTarget = Literal["lambda_return", "monte_carlo"]
+CRITIC_TARGETS: tuple[str, ...] = ("lambda_return", "monte_carlo")
+
+
+class PGRolloutBufferSamples(NamedTuple):
+    observations: th.Tensor
+    actions: th.Tensor
+    old_values: th.Tensor
+    advantages: th.Tensor
+    returns: th.Tensor
+    episode_steps: th.Tensor
+
+
+class PGRolloutBuffer(BaseBuffer):
+    """
+    Rollout buffer for REINFORCE with a baseline and one-step actor-critic.
+
+    Unlike SB3's ``RolloutBuffer`` it need not be full to be read: in episode mode it holds as many
+    steps as the episodes took, growing its storage when needed; in fixed-steps mode it holds
+    ``buffer_size`` steps per env, like SB3's. It also records each step's index in its episode
+    (``t``, for the ``gamma ** t`` factor of Sutton & Barto's pseudocode).
+
+    Advantages are GAE(lambda) (``gae_lambda=1``: Monte-Carlo ``G_t - V(s_t)``; ``gae_lambda=0``:
+    the TD error ``r_t + gamma V(s_{t+1}) - V(s_t)``), bootstrapped with ``last_values`` where the
+    rollout cuts an episode. The critic's target ``returns`` is either the lambda-return
+    ``advantages + values`` (SB3's choice) or the Monte-Carlo return ``G_t`` whatever ``gae_lambda``
+    (Spinning Up's VPG; the two are equal when ``gae_lambda=1``).
+
+    Time limits are handled before the data arrive here: the algorithm adds ``gamma * V(terminal_obs)``
+    to the reward of a truncated step, as SB3 does, and marks the step done.
+
+    :param buffer_size: Steps per env (fixed-steps mode), or the initial storage (``growable=True``)
+    :param observation_space: Observation space
+    :param action_space: Action space
+    :param device: PyTorch device
+    :param gamma: Discount factor
+    :param gae_lambda: Factor for trade-off of bias vs variance for Generalized Advantage Estimator.
+        Equivalent to classic advantage when set to 1.
+    :param n_envs: Number of parallel environments
+    :param critic_target: ``"lambda_return"`` or ``"monte_carlo"``, the critic's regression target
+    :param growable: Whether the storage grows when full (episode mode)
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    episode_starts: np.ndarray
+    values: np.ndarray
+    episode_steps: np.ndarray
+    advantages: np.ndarray
+    returns: np.ndarray
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        gamma: float = 0.99,
+        gae_lambda: float = 1.0,
+        n_envs: int = 1,
+        critic_target: CriticTarget = "lambda_return",
+        growable: bool = False,
+    ):
+        super().__init__(buffer_size, observation_space, action_space, device, n_envs=n_envs)
+        if critic_target not in CRITIC_TARGETS:
+            raise ValueError(f"critic_target={critic_target!r} is invalid: accepted values are {CRITIC_TARGETS}")
+        self.gamma = gamma
+        self.gae_lambda = gae_lambda
+        self.critic_target = critic_target
+        self.growable = growable
+        self._allocate(buffer_size)
+
+    def _allocate(self, capacity: int) -> None:
+        shape = (capacity, self.n_envs)
+        self.observations = np.zeros((*shape, *self.obs_shape), dtype=self.observation_space.dtype)
+        self.actions = np.zeros((*shape, self.action_dim), dtype=self.action_space.dtype)
+        self.rewards = np.zeros(shape, dtype=np.float32)
+        self.episode_starts = np.zeros(shape, dtype=np.float32)
+        self.values = np.zeros(shape, dtype=np.float32)
+        self.episode_steps = np.zeros(shape, dtype=np.int64)
+        self.advantages = np.zeros(shape, dtype=np.float32)
+        self.returns = np.zeros(shape, dtype=np.float32)
+        self.buffer_size = capacity
+
+    def _grow(self) -> None:
+        old = {name: getattr(self, name) for name in ("observations", "actions", "rewards", "episode_starts", "values")}
+        old["episode_steps"] = self.episode_steps
+        self._allocate(2 * self.buffer_size)
+        for name, array in old.items():
+            getattr(self, name)[: len(array)] = array
+
+    def reset(self) -> None:
+        # The arrays are overwritten step by step: no need to zero them
+        super().reset()
+
+    def add(  # type: ignore[override]
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        episode_start: np.ndarray,
+        value: th.Tensor,
+        episode_step: np.ndarray,
+    ) -> None:
+        """
+        :param obs: Observation
+        :param action: Action
+        :param reward: Reward (with ``gamma * V(terminal_obs)`` added on time-limit truncation)
+        :param episode_start: Start of episode signal.
+        :param value: estimated value of the current state following the current policy.
+        :param episode_step: index of the step in its episode (0 at the first step)
+        """
+        if self.pos == self.buffer_size:
+            if not self.growable:
+                raise RuntimeError(f"PGRolloutBuffer is full ({self.buffer_size} steps per env)")
+            self._grow()
+        if isinstance(self.observation_space, spaces.Discrete):
+            obs = obs.reshape((self.n_envs, *self.obs_shape))
+        self.observations[self.pos] = obs
+        self.actions[self.pos] = action.reshape((self.n_envs, self.action_dim))
+        self.rewards[self.pos] = reward
+        self.episode_starts[self.pos] = episode_start
+        self.values[self.pos] = value.cpu().numpy().reshape(self.n_envs)
+        self.episode_steps[self.pos] = episode_step
+        self.pos += 1
+        self.full = self.pos == self.buffer_size
+
+    def compute_returns_and_advantage(self, last_values: th.Tensor, dones: np.ndarray) -> None:
+        """
+        Post-processing step: GAE(lambda) advantages and the critic's targets.
+
+        :param last_values: state value estimation for the observation after the last step (one for each env);
+            used only where the rollout cut an episode
+        :param dones: if the last step was a terminal step (one bool for each env).
+        """
+        n = self.pos
+        last_values_np = last_values.cpu().numpy().reshape(self.n_envs).astype(np.float32)
+        # next_non_terminal[t] is 0 where step t ended its episode (termination or truncation)
+        next_non_terminal = np.empty((n, self.n_envs), dtype=np.float32)
+        next_non_terminal[:-1] = 1.0 - self.episode_starts[1:n]
+        next_non_terminal[-1] = 1.0 - dones.astype(np.float32)
+        next_values = np.empty((n, self.n_envs), dtype=np.float32)
+        next_values[:-1] = self.values[1:n]
+        next_values[-1] = last_values_np
+        deltas = self.rewards[:n] + self.gamma * next_values * next_non_terminal - self.values[:n]
+        decay = self.gamma * self.gae_lambda * next_non_terminal
+        monte_carlo = self.critic_target == "monte_carlo" and self.gae_lambda != 1.0
+
+        last_gae_lam = np.zeros(self.n_envs, dtype=np.float32)
+        last_return = last_values_np
+        for step in reversed(range(n)):
+            last_gae_lam = deltas[step] + decay[step] * last_gae_lam
+            self.advantages[step] = last_gae_lam
+            if monte_carlo:
+                last_return = self.rewards[step] + self.gamma * next_non_terminal[step] * last_return
+                self.returns[step] = last_return
+        if not monte_carlo:
+            # TD(lambda) estimator: advantages + values (equal to G_t for gae_lambda=1)
+            self.returns[:n] = self.advantages[:n] + self.values[:n]
+
+    def get(self) -> PGRolloutBufferSamples:  # type: ignore[override]
+        """
+        :return: the whole rollout as one batch (steps of all envs flattened together)
+        """
+        n = self.pos * self.n_envs
+
+        def flat(array: np.ndarray) -> th.Tensor:
+            return th.as_tensor(array[: self.pos].reshape(n, *array.shape[2:]), device=self.device)
+
+        return PGRolloutBufferSamples(
+            observations=flat(self.observations),
+            actions=flat(self.actions.astype(np.float32, copy=False)),
+            old_values=flat(self.values),
+            advantages=flat(self.advantages),
+            returns=flat(self.returns),
+            episode_steps=flat(self.episode_steps),
+        )
+
+    def _get_samples(self, batch_inds: np.ndarray, env=None):  # type: ignore[no-untyped-def]
+        raise NotImplementedError("PGRolloutBuffer is read whole with get()")

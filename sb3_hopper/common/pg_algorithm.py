@@ -1,0 +1,426 @@
+"""The base class of sb3_hopper's on-policy algorithms: REINFORCE with a baseline and one-step actor-critic."""
+
+import math
+from collections.abc import Callable
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
+from stable_baselines3.common.vec_env import VecEnv
+from torch.nn import functional as F
+
+from sb3_hopper.common.buffers import CRITIC_TARGETS, CriticTarget, PGRolloutBuffer
+from sb3_hopper.common.policies import PGActorCriticPolicy
+
+SelfPolicyGradientAlgorithm = TypeVar("SelfPolicyGradientAlgorithm", bound="PolicyGradientAlgorithm")
+
+SUPPORTED_ACTION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
+# Initial storage of the episode-mode buffer (steps); it doubles when an episode is longer
+EPISODE_BUFFER_INITIAL_SIZE = 1024
+
+
+class NonFiniteLossError(FloatingPointError):
+    """A loss became NaN or infinite: training stopped before the parameters were updated with it."""
+
+
+def _check_schedule(name: str, value: float | Schedule) -> None:
+    start = value(1.0) if callable(value) else value
+    if not (isinstance(start, (int, float)) and math.isfinite(start) and start > 0):
+        raise ValueError(f"{name}={start!r} is invalid: expected a positive finite number (or a schedule starting at one)")
+
+
+def _check_range(name: str, value: float, low: float, high: float, low_open: bool) -> None:
+    numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not (numeric and (low < value if low_open else low <= value) and value <= high):
+        interval = f"{'(' if low_open else '['}{low}, {high}]"
+        raise ValueError(f"{name}={value!r} is out of range: accepted values are in {interval}")
+
+
+def _check_count(name: str, value: int | None) -> None:
+    if value is not None and not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1):
+        raise ValueError(f"{name}={value!r} is invalid: expected an integer >= 1")
+
+
+class PolicyGradientAlgorithm(OnPolicyAlgorithm):
+    """
+    The shared machinery of REINFORCE with a baseline, GAE-REINFORCE and one-step actor-critic:
+    separate actor and critic optimizers, the critic's own fitting loop, GAE(lambda) advantages
+    (lambda=1: Monte-Carlo, lambda=0: TD(0)) and two rollout units.
+
+    Rollout unit: ``n_episodes`` complete episodes per update (one env only: a VecEnv resets its
+    envs on its own, so several envs cannot all stop at an episode's end), or ``n_steps`` steps per
+    env with bootstrapping at the cut, as SB3's A2C. Give at most one; with neither, one episode.
+
+    Time limits: a time-limit truncation is not a termination. With ``handle_timeout_termination=True``
+    (the default, as SB3's ``collect_rollouts``) the reward of the truncated step gets
+    ``gamma * V(terminal_obs)``, so returns continue past the limit through the critic; with False the
+    truncated step is treated as terminal (the plain episodic return, ``V = 0`` after it).
+    A true termination always has ``V(s') = 0``.
+
+    :param policy: The policy model to use (MlpPolicy, ...)
+    :param env: The environment to learn from (if registered in Gym, can be str)
+    :param learning_rate: The actor's learning rate, it can be a function
+        of the current progress remaining (from 1 to 0)
+    :param critic_learning_rate: The critic's learning rate, it can be a function
+        of the current progress remaining (from 1 to 0)
+    :param n_steps: The number of steps to run for each environment per update
+        (i.e. batch size is n_steps * n_env where n_env is number of environment copies running in parallel);
+        None for episode mode
+    :param n_episodes: The number of complete episodes per update (episode mode, one env)
+    :param gamma: Discount factor
+    :param gae_lambda: Factor for trade-off of bias vs variance for Generalized Advantage Estimator.
+        Equivalent to classic advantage when set to 1.
+    :param critic_target: The critic's regression target: ``"lambda_return"`` (advantages + values)
+        or ``"monte_carlo"`` (the discounted return ``G_t``)
+    :param n_critic_updates: Number of full-batch gradient steps of the critic per update
+    :param ent_coef: Entropy coefficient for the loss calculation
+    :param max_grad_norm: The maximum value for the gradient clipping (None: no clipping)
+    :param normalize_advantage: Whether to normalize or not the advantage (skipped for a batch of one sample)
+    :param discounted_policy_gradient: Whether to multiply the policy-gradient term of step ``t`` by
+        ``gamma ** t`` (Sutton & Barto's pseudocode; most implementations drop it)
+    :param handle_timeout_termination: Whether to bootstrap with ``V(terminal_obs)`` on time-limit truncation
+    :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
+        the reported success rate, mean episode length, and mean reward over
+    :param tensorboard_log: the log location for tensorboard (if None, no logging)
+    :param policy_kwargs: additional arguments to be passed to the policy on creation
+    :param verbose: Verbosity level: 0 for no output, 1 for info messages (such as device or wrappers used), 2 for
+        debug messages
+    :param seed: Seed for the pseudo random generators
+    :param device: Device (cpu, cuda, ...) on which the code should be run.
+        Setting it to auto, the code will be run on the GPU if possible.
+    :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": PGActorCriticPolicy}
+    policy: PGActorCriticPolicy
+    rollout_buffer: PGRolloutBuffer  # type: ignore[assignment]
+
+    def __init__(
+        self,
+        policy: str | type[PGActorCriticPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule,
+        critic_learning_rate: float | Schedule,
+        n_steps: int | None,
+        n_episodes: int | None,
+        gamma: float,
+        gae_lambda: float,
+        critic_target: CriticTarget,
+        n_critic_updates: int,
+        ent_coef: float,
+        max_grad_norm: float | None,
+        normalize_advantage: bool,
+        discounted_policy_gradient: bool,
+        handle_timeout_termination: bool,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        # Fail on a bad hyperparameter before an environment is built
+        _check_schedule("learning_rate", learning_rate)
+        _check_schedule("critic_learning_rate", critic_learning_rate)
+        _check_range("gamma", gamma, 0.0, 1.0, low_open=True)
+        _check_range("gae_lambda", gae_lambda, 0.0, 1.0, low_open=False)
+        _check_count("n_steps", n_steps)
+        _check_count("n_episodes", n_episodes)
+        _check_count("n_critic_updates", n_critic_updates)
+        if n_steps is not None and n_episodes is not None:
+            raise ValueError(
+                f"n_steps={n_steps} and n_episodes={n_episodes} are both set: give n_steps (fixed-steps mode) "
+                "or n_episodes (episode mode), not both"
+            )
+        if critic_target not in CRITIC_TARGETS:
+            raise ValueError(f"critic_target={critic_target!r} is invalid: accepted values are {CRITIC_TARGETS}")
+        if not (isinstance(ent_coef, (int, float)) and math.isfinite(ent_coef)):
+            raise ValueError(f"ent_coef={ent_coef!r} is invalid: expected a finite number")
+        if max_grad_norm is not None and not (isinstance(max_grad_norm, (int, float)) and max_grad_norm > 0):
+            raise ValueError(f"max_grad_norm={max_grad_norm!r} is invalid: expected a positive number or None")
+
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps or 0,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            ent_coef=ent_coef,
+            vf_coef=0.0,  # the critic has its own optimizer and loss
+            max_grad_norm=max_grad_norm or 0.0,
+            use_sde=False,  # no gSDE: the Gaussian's std is its own head
+            sde_sample_freq=-1,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            _init_setup_model=False,
+        )
+        self.n_steps: int | None = n_steps  # type: ignore[assignment]
+        # Episode mode unless n_steps is given; one episode per update by default
+        self.n_episodes = None if n_steps is not None else (n_episodes or 1)
+        self.critic_learning_rate = critic_learning_rate
+        self.critic_target = critic_target
+        self.n_critic_updates = n_critic_updates
+        self.max_grad_norm: float | None = max_grad_norm  # type: ignore[assignment]
+        self.normalize_advantage = normalize_advantage
+        self.discounted_policy_gradient = discounted_policy_gradient
+        self.handle_timeout_termination = handle_timeout_termination
+        # Index of the current step in each env's episode, for the gamma ** t factor
+        self._episode_steps: np.ndarray | None = None
+
+        if not issubclass(self.policy_class, PGActorCriticPolicy):
+            raise ValueError(
+                f"policy={self.policy_class.__name__} is not supported: {type(self).__name__} needs "
+                f"PGActorCriticPolicy or a subclass ('MlpPolicy')"
+            )
+        if self.env is not None and not isinstance(self.action_space, SUPPORTED_ACTION_SPACES):
+            raise ValueError(
+                f"action space {self.action_space} is not supported by {type(self).__name__}: accepted spaces are "
+                f"{', '.join(space.__name__ for space in SUPPORTED_ACTION_SPACES)}"
+            )
+
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        if self.n_episodes is not None and self.n_envs != 1:
+            raise ValueError(
+                f"episode mode (n_episodes={self.n_episodes}) needs a single environment, got n_envs={self.n_envs}: "
+                "use n_steps=... for several environments"
+            )
+        self._setup_lr_schedule()
+        self.critic_lr_schedule = FloatSchedule(self.critic_learning_rate)
+        self.set_random_seed(self.seed)
+
+        self.rollout_buffer = PGRolloutBuffer(
+            self.n_steps if self.n_steps is not None else EPISODE_BUFFER_INITIAL_SIZE,
+            self.observation_space,
+            self.action_space,
+            device=self.device,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            n_envs=self.n_envs,
+            critic_target=self.critic_target,
+            growable=self.n_steps is None,
+        )
+        self.policy = self.policy_class(  # type: ignore[assignment]
+            self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
+        )
+        self.policy = self.policy.to(self.device)
+        self.critic_optimizer = self.policy.optimizer_class(  # type: ignore[call-arg]
+            self.policy.critic_parameters(), lr=self.critic_lr_schedule(1), **self.policy.optimizer_kwargs
+        )
+        self._maybe_recommend_cpu("PGActorCriticPolicy")
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        env_reset = reset_num_timesteps or self._last_obs is None
+        total_timesteps, callback = super()._setup_learn(
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        if env_reset or self._episode_steps is None or len(self._episode_steps) != self.n_envs:
+            self._episode_steps = np.zeros(self.n_envs, dtype=np.int64)
+        return total_timesteps, callback
+
+    def _bootstrap_timeouts(self, rewards: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        """Add ``gamma * V(terminal_obs)`` to the rewards of the envs whose episode hit its time limit."""
+        truncated = [
+            idx
+            for idx in np.flatnonzero(dones)
+            if infos[idx].get("TimeLimit.truncated", False) and infos[idx].get("terminal_observation") is not None
+        ]
+        if not truncated:
+            return
+        terminal_obs = np.stack([infos[idx]["terminal_observation"] for idx in truncated])
+        with th.no_grad():
+            terminal_values = self.policy.predict_values(self.policy.obs_to_tensor(terminal_obs)[0])  # type: ignore[arg-type]
+        rewards[truncated] += self.gamma * terminal_values.cpu().numpy().reshape(-1)
+
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: PGRolloutBuffer,  # type: ignore[override]
+        n_rollout_steps: int,
+    ) -> bool:
+        """
+        Collect ``n_steps`` steps per env, or ``n_episodes`` complete episodes, and fill the rollout buffer.
+
+        :param env: The training environment
+        :param callback: Callback that will be called at each step
+            (and at the beginning and end of the rollout)
+        :param rollout_buffer: Buffer to fill with rollouts
+        :param n_rollout_steps: Ignored: the rollout unit is ``self.n_steps`` or ``self.n_episodes``
+        :return: True if function returned with at least a full rollout
+            collected, False if callback terminated rollout prematurely.
+        """
+        assert self._last_obs is not None, "No previous observation was provided"
+        assert self._episode_steps is not None
+        self.policy.set_training_mode(False)
+        rollout_buffer.reset()
+        callback.on_rollout_start()
+
+        clip_box = isinstance(self.action_space, spaces.Box)
+        reshape_discrete = isinstance(self.action_space, spaces.Discrete)
+        n_steps = 0
+        n_episodes = 0
+        while True:
+            with th.no_grad():
+                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                actions_tensor, values = self.policy.sample_actions_and_values(obs_tensor)  # type: ignore[arg-type]
+            actions = actions_tensor.cpu().numpy()
+            # Clip the actions to avoid out of bound error, as we sample from an unbounded Gaussian
+            clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high) if clip_box else actions  # type: ignore[attr-defined]
+            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            self.num_timesteps += env.num_envs
+
+            # Give access to local variables
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+
+            self._update_info_buffer(infos, dones)
+            n_steps += 1
+            if reshape_discrete:
+                actions = actions.reshape(-1, 1)
+            if self.handle_timeout_termination and dones.any():
+                self._bootstrap_timeouts(rewards, dones, infos)
+
+            rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts, values, self._episode_steps)  # type: ignore[arg-type]
+            self._episode_steps = np.where(dones, 0, self._episode_steps + 1)
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+            if self.n_episodes is not None:
+                n_episodes += int(dones.sum())
+                if n_episodes >= self.n_episodes:
+                    break
+            elif n_steps >= self.n_steps:  # type: ignore[operator]
+                break
+
+        if dones.all():
+            # Every episode ended at the last step: the bootstrap value is multiplied by zero
+            last_values = th.zeros(env.num_envs)
+        else:
+            with th.no_grad():
+                last_values = self.policy.predict_values(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _check_finite(self, name: str, loss: th.Tensor) -> None:
+        if not bool(th.isfinite(loss)):
+            raise NonFiniteLossError(
+                f"{name} is {loss.item()} at update {self._n_updates + 1} (timestep {self.num_timesteps}): "
+                "training stopped before the parameters were updated with it"
+            )
+
+    def _optimizer_step(
+        self, optimizer: th.optim.Optimizer, loss: th.Tensor, parameters: Callable[[], list[th.nn.Parameter]]
+    ) -> None:
+        optimizer.zero_grad()
+        loss.backward()
+        if self.max_grad_norm is not None:
+            th.nn.utils.clip_grad_norm_(parameters(), self.max_grad_norm)
+        optimizer.step()
+
+    def train(self) -> None:
+        """
+        Update policy using the currently gathered rollout: one gradient step of the actor on the
+        policy-gradient loss, then ``n_critic_updates`` full-batch steps of the critic on its MSE.
+        """
+        # Switch to train mode (this affects batch norm / dropout)
+        self.policy.set_training_mode(True)
+        # Update optimizers learning rate
+        self._update_learning_rate(self.policy.optimizer)
+        critic_learning_rate = self.critic_lr_schedule(self._current_progress_remaining)
+        update_learning_rate(self.critic_optimizer, critic_learning_rate)
+        self.logger.record("train/critic_learning_rate", critic_learning_rate)
+
+        data = self.rollout_buffer.get()
+        actions = data.actions
+        if isinstance(self.action_space, spaces.Discrete):
+            # Convert discrete action from float to long
+            actions = actions.long().flatten()
+
+        advantages = data.advantages
+        # A batch of one sample has no spread: normalising it would divide by zero
+        if self.normalize_advantage and len(advantages) > 1:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        if self.discounted_policy_gradient:
+            # Sutton & Barto's gamma ** t: later steps of an episode weigh less
+            advantages = advantages * self.gamma ** data.episode_steps.to(advantages.dtype)
+
+        # Actor: one step on the policy-gradient loss, the advantages held fixed
+        distribution = self.policy.get_distribution(data.observations)
+        log_prob = distribution.log_prob(actions)
+        policy_loss = -(advantages * log_prob).mean()
+        entropy = distribution.entropy()
+        # Entropy loss favor exploration (approximated by -log_prob when there is no analytical form)
+        entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
+        actor_loss = policy_loss + self.ent_coef * entropy_loss
+        self._check_finite("policy_loss", actor_loss)
+        self._optimizer_step(self.policy.optimizer, actor_loss, self.policy.actor_parameters)
+
+        # Critic: n_critic_updates full-batch steps of MSE regression on the targets
+        value_losses = th.empty(self.n_critic_updates)
+        for critic_step in range(self.n_critic_updates):
+            values = self.policy.predict_values(data.observations).flatten()
+            value_loss = F.mse_loss(values, data.returns)
+            self._check_finite("value_loss", value_loss)
+            self._optimizer_step(self.critic_optimizer, value_loss, self.policy.critic_parameters)
+            value_losses[critic_step] = value_loss.detach()
+
+        self._n_updates += 1
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        if len(data.returns) > 1:
+            self.logger.record(
+                "train/explained_variance", explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
+            )
+        self.logger.record("train/policy_loss", policy_loss.item())
+        self.logger.record("train/entropy_loss", entropy_loss.item())
+        self.logger.record("train/value_loss", value_losses.mean().item())
+        if self.policy.state_dependent_std:
+            self.logger.record("train/std", distribution.distribution.stddev.mean().item())  # type: ignore[union-attr]
+        elif hasattr(self.policy, "log_std"):
+            self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
+
+    def learn(
+        self: SelfPolicyGradientAlgorithm,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 10,
+        tb_log_name: str = "PolicyGradient",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfPolicyGradientAlgorithm:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return ["policy", "policy.optimizer", "critic_optimizer"], []

@@ -1,0 +1,200 @@
+"""Policies for the policy-gradient family: an actor-critic with separate actor and critic parameters."""
+
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.distributions import DiagGaussianDistribution, Distribution
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+
+class PGActorCriticPolicy(ActorCriticPolicy):
+    """
+    Actor-critic policy for REINFORCE with a baseline and one-step actor-critic.
+
+    Differences from SB3's ``ActorCriticPolicy``:
+
+    * For continuous actions the standard deviation depends on the state, as in the report:
+      ``std = exp(clamp(W s + b, *log_std_bounds))``, a linear function of the observation
+      features (the flattened, possibly normalised observation). ``W`` starts at zero and ``b`` at
+      ``log_std_init``, so the initial std is ``exp(log_std_init)`` everywhere.
+      ``state_dependent_std=False`` gives SB3's state-independent ``log_std`` parameter.
+    * The actor and the critic are trained by different optimizers: ``self.optimizer`` holds the
+      actor's parameters only (mean network, std head and, when shared, the features extractor);
+      ``critic_parameters()`` lists the critic's, for the algorithm's critic optimizer. Used with
+      SB3's A2C or PPO this policy would never train its critic: it is meant for sb3_hopper's algorithms.
+
+    :param observation_space: Observation space
+    :param action_space: Action space
+    :param lr_schedule: Learning rate schedule of the actor (could be constant)
+    :param net_arch: The specification of the policy and value networks.
+    :param activation_fn: Activation function
+    :param ortho_init: Whether to use or not orthogonal initialization
+    :param use_sde: Not supported, must be False
+    :param log_std_init: Initial value for the log standard deviation
+    :param state_dependent_std: Whether the log standard deviation is a linear function of the state
+        (the report's policy) or a state-independent parameter (SB3's default)
+    :param log_std_bounds: Bounds ``(low, high)`` the state-dependent log standard deviation is clamped to
+    :param features_extractor_class: Features extractor to use.
+    :param features_extractor_kwargs: Keyword arguments
+        to pass to the features extractor.
+    :param share_features_extractor: If True, the features extractor is shared between the policy and value networks.
+    :param normalize_images: Whether to normalize images or not,
+         dividing by 255.0 (True by default)
+    :param optimizer_class: The optimizer to use,
+        ``th.optim.Adam`` by default
+    :param optimizer_kwargs: Additional keyword arguments,
+        excluding the learning rate, to pass to the optimizer
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        ortho_init: bool = True,
+        use_sde: bool = False,
+        log_std_init: float = 0.0,
+        state_dependent_std: bool = True,
+        log_std_bounds: tuple[float, float] = (-5.0, 2.0),
+        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        share_features_extractor: bool = True,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ):
+        if use_sde:
+            raise ValueError("use_sde=True is not supported by PGActorCriticPolicy: accepted value is False")
+        low, high = (float(bound) for bound in log_std_bounds)
+        if not low < high:
+            raise ValueError(f"log_std_bounds={log_std_bounds!r} is invalid: expected (low, high) with low < high")
+        # Read by _build(), which the parent constructor calls
+        self._state_dependent_std = state_dependent_std
+        self._log_std_bounds = (low, high)
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch=net_arch,
+            activation_fn=activation_fn,
+            ortho_init=ortho_init,
+            use_sde=False,
+            log_std_init=log_std_init,
+            features_extractor_class=features_extractor_class,
+            features_extractor_kwargs=features_extractor_kwargs,
+            share_features_extractor=share_features_extractor,
+            normalize_images=normalize_images,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+        )
+
+    @property
+    def state_dependent_std(self) -> bool:
+        """Whether the Gaussian's log std is a linear function of the state (continuous actions only)."""
+        return self._state_dependent_std and isinstance(self.action_dist, DiagGaussianDistribution)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        for key in ("use_sde", "squash_output", "full_std", "use_expln"):
+            data.pop(key, None)
+        data.update(state_dependent_std=self._state_dependent_std, log_std_bounds=self._log_std_bounds)
+        return data
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        super()._build(lr_schedule)
+        if self.state_dependent_std:
+            assert isinstance(self.action_dist, DiagGaussianDistribution)
+            # Replace the state-independent log_std parameter by a linear head on the state
+            del self.log_std
+            self.log_std_net = nn.Linear(self.features_dim, self.action_dist.action_dim)
+            nn.init.zeros_(self.log_std_net.weight)
+            nn.init.constant_(self.log_std_net.bias, self.log_std_init)
+        # The parent built one optimizer over every parameter: the actor's optimizer holds the actor's only
+        self.optimizer = self.optimizer_class(self.actor_parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+
+    def critic_parameters(self) -> list[nn.Parameter]:
+        """The parameters of the state-value function (trained by the algorithm's critic optimizer)."""
+        modules: list[nn.Module] = [self.mlp_extractor.value_net, self.value_net]
+        if not self.share_features_extractor:
+            modules.append(self.vf_features_extractor)
+        return [param for module in modules for param in module.parameters()]
+
+    def actor_parameters(self) -> list[nn.Parameter]:
+        """The parameters of the policy (every parameter that is not the critic's)."""
+        critic_ids = {id(param) for param in self.critic_parameters()}
+        return [param for param in self.parameters() if id(param) not in critic_ids]
+
+    def _distribution_from_features(self, pi_features: th.Tensor) -> Distribution:
+        latent_pi = self.mlp_extractor.forward_actor(pi_features)
+        if self.state_dependent_std:
+            mean_actions = self.action_net(latent_pi)
+            log_std = self.log_std_net(pi_features).clamp(*self._log_std_bounds)
+            return self.action_dist.proba_distribution(mean_actions, log_std)  # type: ignore[call-arg]
+        return self._get_action_dist_from_latent(latent_pi)
+
+    def _split_features(self, obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
+        features = self.extract_features(obs)
+        if self.share_features_extractor:
+            assert isinstance(features, th.Tensor)
+            return features, features
+        return features  # type: ignore[return-value]
+
+    def forward(self, obs: th.Tensor, deterministic: bool = False) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """
+        Forward pass in all the networks (actor and critic)
+
+        :param obs: Observation
+        :param deterministic: Whether to sample or use deterministic actions
+        :return: action, value and log probability of the action
+        """
+        pi_features, vf_features = self._split_features(obs)
+        values = self.value_net(self.mlp_extractor.forward_critic(vf_features))
+        distribution = self._distribution_from_features(pi_features)
+        actions = distribution.get_actions(deterministic=deterministic)
+        log_prob = distribution.log_prob(actions)
+        actions = actions.reshape((-1, *self.action_space.shape))  # type: ignore[misc]
+        return actions, values, log_prob
+
+    def sample_actions_and_values(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """
+        The rollout's forward pass: sampled actions and state values, without the log probabilities
+        that the policy-gradient update recomputes anyway.
+
+        :param obs: Observation
+        :return: actions and values
+        """
+        pi_features, vf_features = self._split_features(obs)
+        values = self.value_net(self.mlp_extractor.forward_critic(vf_features))
+        actions = self._distribution_from_features(pi_features).get_actions()
+        return actions.reshape((-1, *self.action_space.shape)), values  # type: ignore[misc]
+
+    def evaluate_actions(self, obs: PyTorchObs, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:
+        """
+        Evaluate actions according to the current policy,
+        given the observations.
+
+        :param obs: Observation
+        :param actions: Actions
+        :return: estimated value, log likelihood of taking those actions
+            and entropy of the action distribution.
+        """
+        pi_features, vf_features = self._split_features(obs)
+        distribution = self._distribution_from_features(pi_features)
+        values = self.value_net(self.mlp_extractor.forward_critic(vf_features))
+        return values, distribution.log_prob(actions), distribution.entropy()
+
+    def get_distribution(self, obs: PyTorchObs) -> Distribution:
+        """
+        Get the current policy distribution given the observations.
+
+        :param obs: Observation
+        :return: the action distribution.
+        """
+        pi_features = super(ActorCriticPolicy, self).extract_features(obs, self.pi_features_extractor)
+        return self._distribution_from_features(pi_features)

@@ -1,0 +1,61 @@
+"""Hand-made environments with known rewards, for closed-form checks and quick learning tests."""
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+
+class CountingEnv(gym.Env):
+    """
+    The observation is the step index ``t`` of the episode, the reward of step ``t`` is ``t + 1`` whatever
+    the action; the episode terminates after ``episode_length`` steps when ``terminate=True`` (else it
+    runs forever: wrap it in a ``TimeLimit`` to truncate it).
+    """
+
+    def __init__(self, episode_length: int = 5, terminate: bool = True, discrete: bool = False):
+        self.episode_length = episode_length
+        self.terminate = terminate
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float32)
+        self.action_space = spaces.Discrete(2) if discrete else spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.t = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.array([self.t], dtype=np.float32), {}
+
+    def step(self, action):
+        reward = float(self.t + 1)
+        self.t += 1
+        terminated = self.terminate and self.t >= self.episode_length
+        return np.array([self.t], dtype=np.float32), reward, terminated, False, {}
+
+
+class TargetEnv(gym.Env):
+    """
+    A continuous task that a random policy fails: observe a target ``s`` in [-1, 1], act ``a``, get
+    ``-(a - s)^2``; 10 steps an episode. A Gaussian policy with mean 0 and std 1 scores about -13 an
+    episode; a good one scores close to 0 (its mean must follow ``s`` and its std shrink).
+    """
+
+    episode_length = 10
+
+    def __init__(self):
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.action_space = spaces.Box(-2.0, 2.0, shape=(1,), dtype=np.float32)
+        self.t = 0
+        self.target = np.zeros(1, dtype=np.float32)
+
+    def _new_target(self) -> np.ndarray:
+        self.target = self.np_random.uniform(-1.0, 1.0, size=1).astype(np.float32)
+        return self.target.copy()
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self._new_target(), {}
+
+    def step(self, action):
+        reward = -float(np.sum((np.asarray(action) - self.target) ** 2))
+        self.t += 1
+        return self._new_target(), reward, self.t >= self.episode_length, False, {}
