@@ -273,7 +273,10 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         """
         assert self._last_obs is not None, "No previous observation was provided"
         assert self._episode_steps is not None
-        self.policy.set_training_mode(False)
+        # Switch to eval mode (this affects batch norm / dropout); skipped when already there, as
+        # walking the module tree costs more than an online update's forward pass
+        if self.policy.training:
+            self.policy.set_training_mode(False)
         rollout_buffer.reset()
         callback.on_rollout_start()
 
@@ -349,7 +352,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         policy-gradient loss, then ``n_critic_updates`` full-batch steps of the critic on its MSE.
         """
         # Switch to train mode (this affects batch norm / dropout)
-        self.policy.set_training_mode(True)
+        if not self.policy.training:
+            self.policy.set_training_mode(True)
         # Update optimizers learning rate
         self._update_learning_rate(self.policy.optimizer)
         critic_learning_rate = self.critic_lr_schedule(self._current_progress_remaining)
