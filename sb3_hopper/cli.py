@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
@@ -69,7 +70,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     run_dir = args.log_dir / f"{args.algo}_{args.env}_seed{args.seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     model.save(run_dir / "model.zip")
-    mean_reward, std_reward = evaluate_policy(model, eval_env, n_eval_episodes=args.eval_episodes, deterministic=True)
+    episode_rewards, _ = evaluate_policy(
+        model, eval_env, n_eval_episodes=args.eval_episodes, deterministic=True, return_episode_rewards=True
+    )
     result = {
         "algo": args.algo,
         "env": args.env,
@@ -79,8 +82,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "train_seconds": round(train_seconds, 1),
         "fps": round(model.num_timesteps / train_seconds),
         "eval_episodes": args.eval_episodes,
-        "mean_reward": float(mean_reward),
-        "std_reward": float(std_reward),
+        "mean_reward": float(np.mean(episode_rewards)),
+        "std_reward": float(np.std(episode_rewards)),
     }
     (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     return result
