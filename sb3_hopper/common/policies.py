@@ -10,6 +10,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, Flatten
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
+_FUSED_ADAM_ON_CPU = tuple(int(part) for part in th.__version__.split(".")[:2]) >= (2, 4)
+
 
 class PGActorCriticPolicy(ActorCriticPolicy):
     """
@@ -48,6 +50,7 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         ``th.optim.Adam`` by default
     :param optimizer_kwargs: Additional keyword arguments,
         excluding the learning rate, to pass to the optimizer
+        (default for Adam: ``eps=1e-5`` as SB3, and ``fused=True`` with torch 2.4 or newer)
     """
 
     def __init__(
@@ -69,6 +72,12 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
     ):
+        if optimizer_kwargs is None and optimizer_class is th.optim.Adam:
+            # SB3's small eps against NaN in Adam; the fused kernel where torch has one for the CPU (2.4+):
+            # the critic takes many small full-batch steps, where the per-tensor loop of Adam dominates
+            optimizer_kwargs = {"eps": 1e-5}
+            if _FUSED_ADAM_ON_CPU:
+                optimizer_kwargs["fused"] = True
         if use_sde:
             raise ValueError("use_sde=True is not supported by PGActorCriticPolicy: accepted value is False")
         low, high = (float(bound) for bound in log_std_bounds)
