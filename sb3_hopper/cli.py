@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
@@ -49,6 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--eval-episodes", type=_positive_int, default=50, help="final evaluation episodes (default: 50)")
     train.add_argument("--log-dir", type=Path, default=Path("logs"), help="where the model is saved (default: logs)")
     train.add_argument("--device", default="cpu", help="torch device (default: cpu)")
+    train.add_argument("--threads", type=_positive_int, default=None, help="torch threads (default: torch's)")
     train.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (default: 0)")
     return parser
 
@@ -60,6 +62,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         if args.algo.startswith("one_step_ac"):
             raise SystemExit(f"--n-steps is not accepted by {args.algo}: its rollout unit is fixed (online or offline)")
         kwargs["n_steps"] = args.n_steps
+    if args.threads is not None:
+        th.set_num_threads(args.threads)
     env = make_vec_env(args.env, n_envs=args.n_envs, seed=args.seed)
     eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000)
     model = cls("MlpPolicy", env, seed=args.seed, device=args.device, verbose=args.verbose, **kwargs)
@@ -84,6 +88,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "eval_episodes": args.eval_episodes,
         "mean_reward": float(np.mean(episode_rewards)),
         "std_reward": float(np.std(episode_rewards)),
+        "arguments": {key: str(value) if isinstance(value, Path) else value for key, value in vars(args).items()},
     }
     (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     return result
