@@ -93,15 +93,12 @@ class PGRolloutBuffer(BaseBuffer):
         self.buffer_size = capacity
 
     def _grow(self) -> None:
+        # reset() only rewinds pos: the arrays are overwritten step by step, never zeroed again
         old = {name: getattr(self, name) for name in ("observations", "actions", "rewards", "episode_starts", "values")}
         old["episode_steps"] = self.episode_steps
         self._allocate(2 * self.buffer_size)
         for name, array in old.items():
             getattr(self, name)[: len(array)] = array
-
-    def reset(self) -> None:
-        # The arrays are overwritten step by step: no need to zero them
-        super().reset()
 
     def add(  # type: ignore[override]
         self,
