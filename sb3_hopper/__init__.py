@@ -3,7 +3,8 @@
 from sb3_hopper.common.pg_algorithm import NonFiniteLossError
 from sb3_hopper.one_step_ac import OneStepActorCritic
 from sb3_hopper.reinforce import GAEReinforce, Reinforce
+from sb3_hopper.sac import FIXED_ALPHA, ReportSAC
 
 __version__ = "0.1.0"
 
-__all__ = ["GAEReinforce", "NonFiniteLossError", "OneStepActorCritic", "Reinforce", "__version__"]
+__all__ = ["FIXED_ALPHA", "GAEReinforce", "NonFiniteLossError", "OneStepActorCritic", "Reinforce", "ReportSAC", "__version__"]

@@ -1,0 +1,126 @@
+from typing import Any, TypeVar
+
+import numpy as np
+from stable_baselines3 import SAC
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.sac.policies import SACPolicy
+
+SelfReportSAC = TypeVar("SelfReportSAC", bound="ReportSAC")
+
+# The report's fixed entropy temperature
+FIXED_ALPHA = 0.3
+
+
+class ReportSAC(SAC):
+    """
+    SB3's Soft Actor-Critic with the report's settings as defaults: replay 1e6, gamma 0.99,
+    tau 0.005 (polyak 0.995), batch 512, learning rate 3e-4, 256x256 actor and critics,
+    1000 random-action start steps, no update until 500 steps are collected, then 50 gradient steps
+    every 50 environment steps. ``ent_coef="auto"`` (default) tunes the temperature (the report's
+    "AET"); ``ent_coef=FIXED_ALPHA`` (0.3) is the report's fixed alpha.
+
+    The one difference from SB3's ``SAC``: SB3 uses ``learning_starts`` both as the end of the
+    random-action phase and as the gate of the first update; here ``start_steps`` is the first and
+    ``learning_starts`` the second. As in SB3, training happens at the end of a ``train_freq``
+    rollout once more than ``learning_starts`` steps are collected: with the defaults the first 50
+    gradient steps come when 550 steps are collected.
+
+    Paper: Haarnoja et al. (2018), "Soft Actor-Critic Algorithms and Applications" (https://arxiv.org/abs/1812.05905)
+    Code: SB3's SAC (https://github.com/DLR-RM/stable-baselines3); the split of start steps and
+    first update follows Spinning Up's SAC (https://spinningup.openai.com)
+
+    :param policy: The policy model to use (MlpPolicy, CnnPolicy, ...)
+    :param env: The environment to learn from (if registered in Gym, can be str)
+    :param learning_rate: learning rate for adam optimizer,
+        the same learning rate will be used for all networks (Q-Values, Actor and Value function)
+        it can be a function of the current progress remaining (from 1 to 0)
+    :param buffer_size: size of the replay buffer
+    :param start_steps: how many steps of uniform random actions before the policy acts
+    :param learning_starts: how many steps of the model to collect transitions for before learning starts
+    :param batch_size: Minibatch size for each gradient update
+    :param tau: the soft update coefficient ("Polyak update", between 0 and 1)
+    :param gamma: the discount factor
+    :param train_freq: Update the model every ``train_freq`` steps.
+    :param gradient_steps: How many gradient steps to do after each rollout
+    :param ent_coef: Entropy regularization coefficient: ``"auto"`` (learned, optionally ``"auto_0.1"``
+        for its initial value) or a float (fixed; the report's is ``FIXED_ALPHA``)
+    :param target_entropy: target entropy when learning ``ent_coef`` (``"auto"``: ``-dim(action space)``)
+    :param policy_kwargs: additional arguments to be passed to the policy on creation
+        (default: ``net_arch=[256, 256]``)
+    :param kwargs: every other argument of SB3's ``SAC``, passed on unchanged
+    """
+
+    def __init__(
+        self,
+        policy: str | type[SACPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 3e-4,
+        buffer_size: int = 1_000_000,
+        start_steps: int = 1000,
+        learning_starts: int = 500,
+        batch_size: int = 512,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 50,
+        gradient_steps: int = 50,
+        ent_coef: str | float = "auto",
+        target_entropy: str | float = "auto",
+        policy_kwargs: dict[str, Any] | None = None,
+        _init_setup_model: bool = True,
+        **kwargs: Any,
+    ):
+        if not (isinstance(start_steps, (int, np.integer)) and not isinstance(start_steps, bool) and start_steps >= 0):
+            raise ValueError(f"start_steps={start_steps!r} is invalid: expected an integer >= 0")
+        if not (isinstance(learning_starts, (int, np.integer)) and learning_starts >= 0):
+            raise ValueError(f"learning_starts={learning_starts!r} is invalid: expected an integer >= 0")
+        if isinstance(ent_coef, str) and not ent_coef.startswith("auto"):
+            raise ValueError(f"ent_coef={ent_coef!r} is invalid: expected 'auto', 'auto_<initial value>' or a positive float")
+        if not isinstance(ent_coef, str) and not ent_coef > 0:
+            raise ValueError(f"ent_coef={ent_coef!r} is invalid: expected 'auto', 'auto_<initial value>' or a positive float")
+        self.start_steps = int(start_steps)
+        policy_kwargs = {"net_arch": [256, 256], **(policy_kwargs or {})}
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=int(learning_starts),
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            ent_coef=ent_coef,
+            target_entropy=target_entropy,
+            policy_kwargs=policy_kwargs,
+            _init_setup_model=_init_setup_model,
+            **kwargs,
+        )
+
+    def _sample_action(
+        self,
+        learning_starts: int,
+        action_noise: ActionNoise | None = None,
+        n_envs: int = 1,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        # SB3 passes learning_starts as the end of the random-action phase: use start_steps instead
+        return super()._sample_action(self.start_steps, action_noise, n_envs)
+
+    def learn(
+        self: SelfReportSAC,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "ReportSAC",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfReportSAC:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
