@@ -25,26 +25,41 @@ def main() -> None:
     parser.add_argument("--timesteps", type=int, default=100_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--models", type=Path, default=ROOT / "runs" / "first_runs", help="where the models go")
-    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
+    parser.add_argument(
+        "--models", type=Path, default=Path("runs") / "first_runs", help="where the runs go (from the repo root)"
+    )
+    parser.add_argument("--out", type=Path, default=Path("docs") / "results", help="results folder (from the repo root)")
     args = parser.parse_args()
-    common = ["--env", args.env, "--timesteps", str(args.timesteps), "--seed", str(args.seed), "--threads", "1"]
+    common = [
+        "--env",
+        args.env,
+        "--timesteps",
+        str(args.timesteps),
+        "--seed",
+        str(args.seed),
+        "--threads",
+        "1",
+        "--verbose",
+        "0",
+    ]
     commands = [["sb3-hopper", "train", algo, *common, "--log-dir", str(args.models)] for algo in ALGOS]
 
     def run(command: list[str]) -> str:
-        return subprocess.run(command, check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1]
+        return subprocess.run(command, check=True, capture_output=True, text=True, cwd=ROOT).stdout.strip().splitlines()[-1]
 
     with ThreadPoolExecutor(args.workers) as pool:
-        for line in pool.map(run, commands):
-            print(line, flush=True)
+        lines_out = list(pool.map(run, commands))
+    print("\n".join(lines_out), flush=True)
 
-    out = args.out / "first_runs"
+    out = ROOT / args.out / "first_runs"
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for algo in ALGOS:
-        source = args.models / f"{algo}_{args.env}_seed{args.seed}" / "result.json"
-        shutil.copy(source, out / f"{algo}.json")
-        rows.append(json.loads(source.read_text()))
+    for line in lines_out:
+        run_dir = ROOT / line.rsplit("run saved in ", 1)[1]
+        row = json.loads((run_dir / "result.json").read_text())
+        shutil.copy(run_dir / "config.yml", out / f"{row['algo']}.config.yml")
+        (out / f"{row['algo']}.json").write_text(json.dumps(row, indent=2) + "\n")
+        rows.append(row)
     lines = [
         f"# First runs on {args.env}",
         "",
@@ -52,8 +67,8 @@ def main() -> None:
         "",
         f"Each algorithm with its defaults (the report's settings), one env, seed {args.seed}, "
         f"{args.timesteps} steps, two runs at a time on one torch thread each; final evaluation of the "
-        "deterministic policy after training (not the best weights), on a separate env. The exact command of each run: "
-        "`sb3-hopper train ALGO --env ... --timesteps ... --seed ... --threads 1` (its arguments are in the run's JSON).",
+        "deterministic policy after training (no periodic evaluation, no best weights), on a separate env. Each run: "
+        f"`sb3-hopper train ALGO {' '.join(common)}`; each run's hyperparameters are in `first_runs/ALGO.config.yml`.",
         "",
         "| algorithm | steps | updates | mean return | std | eval episodes | train time (s) | steps/s |",
         "|---|---|---|---|---|---|---|---|",
@@ -63,8 +78,8 @@ def main() -> None:
             f"| {row['algo']} | {row['timesteps']} | {row['updates']} | {row['mean_reward']:.1f} | {row['std_reward']:.1f} | "
             f"{row['eval_episodes']} | {row['train_seconds']} | {row['fps']} |"
         )
-    (args.out / "first_runs.md").write_text("\n".join(lines) + "\n")
-    print((args.out / "first_runs.md").read_text())
+    (ROOT / args.out / "first_runs.md").write_text("\n".join(lines) + "\n")
+    print((ROOT / args.out / "first_runs.md").read_text())
 
 
 if __name__ == "__main__":

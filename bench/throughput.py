@@ -68,6 +68,8 @@ def cases() -> dict[str, tuple[Callable[[], BaseAlgorithm], float]]:
     return {
         "SB3 A2C (n_steps=5, its default)": (lambda: A2C("MlpPolicy", env(), seed=0, device="cpu"), 1.0),
         "SB3 A2C (n_steps=2048)": (lambda: A2C("MlpPolicy", env(), n_steps=2048, seed=0, device="cpu"), 1.0),
+        # An update every step, as the online one-step actor-critic
+        "SB3 A2C (n_steps=1)": (lambda: A2C("MlpPolicy", env(), n_steps=1, seed=0, device="cpu"), 0.25),
         "Reinforce (episodes, 80 critic steps)": (lambda: Reinforce("MlpPolicy", env(), seed=0, device="cpu"), 1.0),
         "GAEReinforce (episodes, 80 critic steps)": (lambda: GAEReinforce("MlpPolicy", env(), seed=0, device="cpu"), 1.0),
         "Reinforce (n_steps=2048, 80 critic steps)": (

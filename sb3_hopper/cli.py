@@ -1,10 +1,12 @@
-"""The ``sb3-hopper`` command.
+"""The ``sb3-hopper`` command: train from a zoo config entry, evaluate a saved model, run rl_zoo3.
 
-``sb3-hopper train ALGO`` trains one of the report's on-policy algorithms with its defaults (the
-report's settings), saves the model and prints the final evaluation of its deterministic policy.
+sb3-hopper train reinforce --env Hopper-v4 [--timesteps N] [--seed S] [--config FILE] [-p key=value ...]
+sb3-hopper evaluate logs/reinforce_Hopper-v4_seed0 [--episodes 50] [--seeds 0 1 2]
+sb3-hopper zoo train --algo reinforce --env Hopper-v4 ...   (rl_zoo3's own loop, the `zoo` extra)
 """
 
 import argparse
+import importlib.util
 import json
 import sys
 import time
@@ -14,20 +16,26 @@ from typing import Any
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.env_util import make_vec_env
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_hopper.common.pg_algorithm import PolicyGradientAlgorithm
-from sb3_hopper.one_step_ac import OneStepActorCritic
-from sb3_hopper.reinforce import GAEReinforce, Reinforce
+from sb3_hopper.common.config import ALGOS, ConfigError, ZooEntry, check_algo, load_entry
 
-# Name on the command line -> (class, constructor arguments): one entry per row of the report's table
-ALGOS: dict[str, tuple[type[PolicyGradientAlgorithm], dict[str, Any]]] = {
-    "reinforce": (Reinforce, {}),
-    "gae_reinforce": (GAEReinforce, {}),
-    "one_step_ac": (OneStepActorCritic, {"online": False}),
-    "one_step_ac_online": (OneStepActorCritic, {"online": True}),
-}
+# log_interval of learn(): on-policy algorithms count updates (episodes, or steps online), SAC episodes
+LOG_INTERVAL = {"one_step_ac_online": 5000, "sac_auto": 10, "sac_fixed": 10}
+DEFAULT_LOG_INTERVAL = 100
+RUN_FILES = ("model.zip", "best_model.zip", "evaluations.npz", "config.yml", "progress.csv", "result.json")
+
+
+def _algo_name(text: str) -> str:
+    try:
+        check_algo(text)
+    except ConfigError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
 
 
 def _positive_int(text: str) -> int:
@@ -37,76 +45,225 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _scalar(text: str) -> Any:
+    """A command-line value: int, float (``1e-3`` too, which YAML reads as a string), else YAML."""
+    for convert in (int, float):
+        try:
+            return convert(text)
+        except ValueError:
+            pass
+    return yaml.safe_load(text)
+
+
+def _override(text: str) -> tuple[str, Any]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected key=value, got {text!r}")
+    return key.strip(), _scalar(value)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="sb3-hopper", description=__doc__.splitlines()[0])
-    commands = parser.add_subparsers(dest="command", required=True)
-    train = commands.add_parser("train", help="train an algorithm and print its final evaluation")
-    train.add_argument("algo", choices=sorted(ALGOS), help="the algorithm (a row of the report's table)")
-    train.add_argument("--env", default="Hopper-v4", help="Gymnasium env id (default: Hopper-v4)")
-    train.add_argument("--timesteps", type=_positive_int, default=100_000, help="training budget (default: 100000)")
+    parser = argparse.ArgumentParser(
+        prog="sb3-hopper", description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,zoo}")
+
+    train = commands.add_parser("train", help="train from a config entry, evaluating periodically")
+    train.add_argument("algo", type=_algo_name, metavar="ALGO", help=f"one of: {', '.join(ALGOS)}")
+    train.add_argument("--env", default="Hopper-v4", help="env id, the config entry (default: Hopper-v4)")
+    train.add_argument("--timesteps", type=_positive_int, default=None, help="budget (default: the entry's n_timesteps)")
     train.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    train.add_argument("--n-envs", type=_positive_int, default=1, help="number of envs (several need --n-steps)")
-    train.add_argument("--n-steps", type=_positive_int, default=None, help="fixed-steps rollouts instead of episodes")
-    train.add_argument("--eval-episodes", type=_positive_int, default=50, help="final evaluation episodes (default: 50)")
-    train.add_argument("--log-dir", type=Path, default=Path("logs"), help="where the model is saved (default: logs)")
+    train.add_argument("--config", type=Path, default=None, help="zoo-format YAML file (default: the packaged one)")
+    train.add_argument("--n-envs", type=_positive_int, default=None, help="number of envs (default: the entry's)")
+    train.add_argument("--log-dir", type=Path, default=Path("logs"), help="where runs are written (default: logs)")
     train.add_argument("--device", default="cpu", help="torch device (default: cpu)")
+    train.add_argument(
+        "-p", "--hyperparams", type=_override, nargs="+", action="extend", default=[], metavar="KEY=VALUE",
+        help="override or add entry keys, e.g. -p learning_rate=1e-3 n_critic_updates=20",
+    )  # fmt: skip
+    train.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N timesteps, 0: never (default: 10000)")
+    train.add_argument("--eval-episodes", type=_positive_int, default=10, help="episodes per evaluation (default: 10)")
+    train.add_argument("--final-eval-episodes", type=_positive_int, default=50, help="final evaluation (default: 50)")
+    train.add_argument("--log-interval", type=_positive_int, default=None, help="learn()'s log_interval")
     train.add_argument("--threads", type=_positive_int, default=None, help="torch threads (default: torch's)")
-    train.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (default: 0)")
+    train.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
+    train.add_argument("--verbose", type=int, default=1, help="SB3 verbosity (default: 1)")
+
+    evaluate = commands.add_parser("evaluate", help="evaluate a saved model (a run folder or a model .zip)")
+    evaluate.add_argument("path", type=Path, help="run folder of `train`, or a model .zip inside one")
+    evaluate.add_argument("--episodes", type=_positive_int, default=50, help="episodes per seed (default: 50)")
+    evaluate.add_argument("--seeds", type=int, nargs="+", default=[0], help="evaluation env seeds (default: 0)")
+    evaluate.add_argument("--stochastic", action="store_true", help="sample actions instead of the deterministic policy")
+    evaluate.add_argument("--device", default="cpu", help="torch device (default: cpu)")
+
+    zoo = commands.add_parser("zoo", help="rl_zoo3's train/enjoy with our algorithms and configs (the `zoo` extra)")
+    zoo.add_argument("zoo_command", choices=["train", "enjoy"], help="the rl_zoo3 script")
+    zoo.add_argument("zoo_args", nargs=argparse.REMAINDER, help="its arguments, passed through")
     return parser
 
 
+def _new_run_dir(log_dir: Path, name: str) -> Path:
+    """A fresh folder: an earlier run of the same name is never overwritten."""
+    run_dir, index = log_dir / name, 1
+    while run_dir.exists() and any(run_dir.iterdir()):
+        index += 1
+        run_dir = log_dir / f"{name}_{index}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir
+
+
+def _save(model: Any, env: VecEnv, run_dir: Path) -> None:
+    model.save(run_dir / "model.zip")
+    if isinstance(env, VecNormalize):
+        env.save(str(run_dir / "vecnormalize.pkl"))
+
+
+def _evaluate(model: Any, env: VecEnv, episodes: int, deterministic: bool = True) -> list[float]:
+    rewards, _ = evaluate_policy(
+        model, env, n_eval_episodes=episodes, deterministic=deterministic, return_episode_rewards=True
+    )
+    return [float(reward) for reward in rewards]  # type: ignore[union-attr]
+
+
 def train(args: argparse.Namespace) -> dict[str, Any]:
-    cls, kwargs = ALGOS[args.algo]
-    kwargs = dict(kwargs)
-    if args.n_steps is not None:
-        if args.algo.startswith("one_step_ac"):
-            raise SystemExit(f"--n-steps is not accepted by {args.algo}: its rollout unit is fixed (online or offline)")
-        kwargs["n_steps"] = args.n_steps
+    overrides = dict(args.hyperparams)
+    if args.n_envs is not None:
+        overrides["n_envs"] = args.n_envs
+    entry = load_entry(args.algo, args.env, args.config, overrides)
+    n_timesteps = args.timesteps or entry.n_timesteps
     if args.threads is not None:
         th.set_num_threads(args.threads)
-    env = make_vec_env(args.env, n_envs=args.n_envs, seed=args.seed)
-    eval_env = make_vec_env(args.env, n_envs=1, seed=args.seed + 10_000)
-    model = cls("MlpPolicy", env, seed=args.seed, device=args.device, verbose=args.verbose, **kwargs)
-    start = time.perf_counter()
-    model.learn(args.timesteps, progress_bar=sys.stderr.isatty())
-    train_seconds = time.perf_counter() - start
+    env = entry.make_env(seed=args.seed)
+    # Built before anything is written: a bad combination fails here, leaving no half-made run folder
+    try:
+        model = entry.make_model(env, seed=args.seed, device=args.device, verbose=args.verbose)
+    except ValueError as error:
+        raise ConfigError(f"{args.algo} entry {args.env!r}: {error}") from error
 
-    run_dir = args.log_dir / f"{args.algo}_{args.env}_seed{args.seed}"
-    run_dir.mkdir(parents=True, exist_ok=True)
-    model.save(run_dir / "model.zip")
-    episode_rewards, _ = evaluate_policy(
-        model, eval_env, n_eval_episodes=args.eval_episodes, deterministic=True, return_episode_rewards=True
-    )
+    run_dir = _new_run_dir(args.log_dir, f"{args.algo}_{args.env}_seed{args.seed}")
+    # config: the YAML file given with --config, or None for the packaged one (portable across machines)
+    config_file = str(args.config) if args.config is not None else None
+    config = {"algo": args.algo, "env": args.env, "seed": args.seed, "n_timesteps": n_timesteps, "config": config_file}
+    config["hyperparams"] = {**entry.raw, "n_timesteps": n_timesteps}
+    (run_dir / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+    formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
+    model.set_logger(configure(str(run_dir), formats if args.verbose > 0 else formats[1:]))
+
+    callbacks: list[BaseCallback] = entry.make_callbacks()
+    eval_env = entry.make_env(seed=args.seed + 10_000, n_envs=1, training=False)
+    if args.eval_freq > 0:
+        callbacks.append(
+            EvalCallback(
+                eval_env,
+                eval_freq=max(args.eval_freq // env.num_envs, 1),  # EvalCallback counts env.step calls
+                n_eval_episodes=args.eval_episodes,
+                best_model_save_path=str(run_dir),
+                log_path=str(run_dir),
+                verbose=args.verbose,
+            )
+        )
+    progress_bar = not args.no_progress_bar and all(importlib.util.find_spec(name) for name in ("tqdm", "rich"))
+    start = time.perf_counter()
+    try:
+        model.learn(
+            n_timesteps,
+            callback=CallbackList(callbacks),
+            log_interval=args.log_interval or LOG_INTERVAL.get(args.algo, DEFAULT_LOG_INTERVAL),
+            progress_bar=progress_bar,
+        )
+    except BaseException as error:  # Ctrl-C, or an error such as a NaN loss: keep what was trained
+        _save(model, env, run_dir)
+        print(
+            f"\n{type(error).__name__} at {model.num_timesteps} steps: model saved to {run_dir / 'model.zip'}", file=sys.stderr
+        )
+        raise
+    train_seconds = time.perf_counter() - start
+    _save(model, env, run_dir)
+
+    if isinstance(env, VecNormalize) and isinstance(eval_env, VecNormalize):
+        eval_env.obs_rms = env.obs_rms
+    rewards = _evaluate(model, eval_env, args.final_eval_episodes)
     result = {
         "algo": args.algo,
         "env": args.env,
         "seed": args.seed,
+        "run_dir": str(run_dir),
         "timesteps": model.num_timesteps,
         "updates": model._n_updates,
         "train_seconds": round(train_seconds, 1),
         "fps": round(model.num_timesteps / train_seconds),
-        "eval_episodes": args.eval_episodes,
-        "mean_reward": float(np.mean(episode_rewards)),
-        "std_reward": float(np.std(episode_rewards)),
-        "arguments": {key: str(value) if isinstance(value, Path) else value for key, value in vars(args).items()},
+        "eval_episodes": args.final_eval_episodes,
+        "mean_reward": float(np.mean(rewards)),
+        "std_reward": float(np.std(rewards)),
     }
     (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     return result
 
 
+def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, Path]:
+    model_path = path if path.suffix == ".zip" else path / "model.zip"
+    run_dir = model_path.parent
+    if not model_path.is_file():
+        raise ConfigError(f"no model at {str(model_path)!r}: give a run folder of `sb3-hopper train` or its model .zip")
+    config_file = run_dir / "config.yml"
+    if not config_file.is_file():
+        raise ConfigError(f"{str(config_file)!r} is missing: `evaluate` needs the config.yml that `train` writes")
+    config = yaml.safe_load(config_file.read_text())
+    hyperparams = {key: value for key, value in config["hyperparams"].items() if key != "n_timesteps"}
+    entry = load_entry(config["algo"], config["env"], config["config"], hyperparams)
+    return entry.algo_class.load(model_path, device=device), entry, run_dir
+
+
+def evaluate(args: argparse.Namespace) -> dict[str, Any]:
+    model, entry, run_dir = _load_run(args.path, args.device)
+    per_seed = {}
+    for seed in args.seeds:
+        env: VecEnv
+        if (run_dir / "vecnormalize.pkl").is_file():
+            normalized = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), entry.make_env(seed, n_envs=1, normalize=False))
+            normalized.training, normalized.norm_reward = False, False
+            env = normalized
+        else:
+            env = entry.make_env(seed, n_envs=1, training=False)
+        per_seed[seed] = _evaluate(model, env, args.episodes, deterministic=not args.stochastic)
+    rewards = [reward for seed_rewards in per_seed.values() for reward in seed_rewards]
+    return {
+        "model": str(args.path),
+        "algo": entry.algo,
+        "env": entry.env_id,
+        "episodes": len(rewards),
+        "mean_reward": float(np.mean(rewards)),
+        "std_reward": float(np.std(rewards)),
+        "per_seed": {seed: (float(np.mean(values)), float(np.std(values))) for seed, values in per_seed.items()},
+    }
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command == "train":
-        try:
+    if args.command == "zoo":
+        from sb3_hopper.zoo import run_zoo
+
+        return run_zoo(args.zoo_command, args.zoo_args)
+    try:
+        if args.command == "train":
             result = train(args)
-        except ValueError as error:  # a bad hyperparameter combination, raised before training
-            parser.error(str(error))
-        print(
-            f"{result['algo']} on {result['env']} (seed {result['seed']}): {result['timesteps']} steps in "
-            f"{result['train_seconds']} s ({result['fps']} steps/s); final evaluation over "
-            f"{result['eval_episodes']} episodes: {result['mean_reward']:.1f} +/- {result['std_reward']:.1f}"
-        )
+            print(
+                f"{result['algo']} on {result['env']} (seed {result['seed']}): {result['timesteps']} steps in "
+                f"{result['train_seconds']} s ({result['fps']} steps/s); final evaluation over "
+                f"{result['eval_episodes']} episodes: {result['mean_reward']:.1f} +/- {result['std_reward']:.1f}; "
+                f"run saved in {result['run_dir']}"
+            )
+        else:
+            result = evaluate(args)
+            for seed, (mean, std) in result["per_seed"].items():
+                print(f"seed {seed}: {mean:.1f} +/- {std:.1f} over {args.episodes} episodes")
+            print(f"{result['algo']} on {result['env']}: {result['mean_reward']:.1f} +/- {result['std_reward']:.1f} "
+                  f"over {result['episodes']} episodes")  # fmt: skip
+    except ConfigError as error:  # a bad config entry or hyperparameter, raised before training
+        parser.error(str(error))
+    except KeyboardInterrupt:
+        return 130
     return 0
 
 

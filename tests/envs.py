@@ -59,3 +59,18 @@ class TargetEnv(gym.Env):
         reward = -float(np.sum((np.asarray(action) - self.target) ** 2))
         self.t += 1
         return self._new_target(), reward, self.t >= self.episode_length, False, {}
+
+
+class InterruptAt:
+    """A callback (by import path in a config: ``envs.InterruptAt``) that raises KeyboardInterrupt at a step, as Ctrl-C."""
+
+    def __new__(cls, at_step: int = 100):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Interrupt(BaseCallback):
+            def _on_step(self) -> bool:
+                if self.num_timesteps >= at_step:
+                    raise KeyboardInterrupt
+                return True
+
+        return _Interrupt()

@@ -1,32 +1,79 @@
-"""The ``sb3-hopper train`` command."""
+"""The `sb3-hopper` command: train, evaluate, errors."""
 
 import json
 
+import numpy as np
 import pytest
+import yaml
 
-from sb3_hopper import Reinforce
-from sb3_hopper.cli import main
+from sb3_hopper import OneStepActorCritic, Reinforce
+from sb3_hopper.cli import RUN_FILES, main
 
 
-def test_train_saves_the_model_and_prints_the_evaluation(tmp_path, capsys):
-    args = ["--env", "CartPole-v1", "--timesteps", "300", "--eval-episodes", "2", "--log-dir", str(tmp_path)]
-    assert main(["train", "reinforce", *args]) == 0
-    run_dir = tmp_path / "reinforce_CartPole-v1_seed0"
+def test_train_on_hopper_writes_every_file_and_evaluate_reads_them(tmp_path, capsys):
+    args = ["--env", "Hopper-v4", "--timesteps", "2000", "--eval-freq", "1000", "--eval-episodes", "2"]
+    args += ["--final-eval-episodes", "3", "--log-dir", str(tmp_path), "--verbose", "0", "-p", "n_critic_updates=5"]
+    assert main(["train", "gae_reinforce", *args]) == 0
+    run_dir = tmp_path / "gae_reinforce_Hopper-v4_seed0"
+    assert {path.name for path in run_dir.iterdir()} >= set(RUN_FILES)
     result = json.loads((run_dir / "result.json").read_text())
-    assert result["timesteps"] >= 300 and result["eval_episodes"] == 2
     assert f"{result['mean_reward']:.1f} +/- {result['std_reward']:.1f}" in capsys.readouterr().out
-    assert Reinforce.load(run_dir / "model.zip").num_timesteps == result["timesteps"]
+    config = yaml.safe_load((run_dir / "config.yml").read_text())
+    assert config["hyperparams"]["n_critic_updates"] == 5 and config["hyperparams"]["gae_lambda"] == 0.95
+    assert list(np.load(run_dir / "evaluations.npz")["timesteps"]) == [1000, 2000]
+    assert "train/value_loss" in (run_dir / "progress.csv").read_text().splitlines()[0]
+    assert Reinforce.load(run_dir / "model.zip").num_timesteps == result["timesteps"] >= 2000
+
+    assert main(["evaluate", str(run_dir), "--episodes", "2", "--seeds", "0", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "seed 0:" in out and "seed 1:" in out and "over 4 episodes" in out
+    assert main(["evaluate", str(run_dir / "best_model.zip"), "--episodes", "1"]) == 0
 
 
-def test_several_envs_in_episode_mode_is_a_clear_error(tmp_path, capsys):
+@pytest.fixture
+def cartpole_config(tmp_path):
+    path = tmp_path / "cartpole.yml"
+    path.write_text("CartPole-v1:\n  n_timesteps: 200\n  policy: MlpPolicy\n  n_critic_updates: 2\n")
+    return path
+
+
+def test_a_second_run_does_not_overwrite_the_first(tmp_path, cartpole_config):
+    args = ["reinforce", "--env", "CartPole-v1", "--config", str(cartpole_config), "--eval-freq", "0",
+            "--final-eval-episodes", "1", "--log-dir", str(tmp_path / "logs"), "--verbose", "0"]  # fmt: skip
+    assert main(["train", *args]) == 0 and main(["train", *args]) == 0
+    runs = sorted(path.name for path in (tmp_path / "logs").iterdir())
+    assert runs == ["reinforce_CartPole-v1_seed0", "reinforce_CartPole-v1_seed0_2"]
+
+
+def test_ctrl_c_saves_the_model(tmp_path, cartpole_config):
+    args = ["one_step_ac", "--env", "CartPole-v1", "--config", str(cartpole_config), "--timesteps", "5000"]
+    args += ["--eval-freq", "0", "--log-dir", str(tmp_path / "logs"), "--verbose", "0"]
+    args += ["-p", "online=true", "callback=envs.InterruptAt"]
+    assert main(["train", *args]) == 130
+    model = OneStepActorCritic.load(tmp_path / "logs" / "one_step_ac_CartPole-v1_seed0" / "model.zip")
+    assert model.num_timesteps == 100 and model.online
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["train", "reinfroce"], "Did you mean 'reinforce'?"),
+    (["train", "reinforce", "--env", "Pendulum-v0"], "no entry for 'Pendulum-v0'"),
+    (["train", "reinforce", "-p", "n_critic_update=3"], "unknown hyperparameter 'n_critic_update'"),
+    (["train", "reinforce", "-p", "gamma=2"], "gamma=2 is out of range"),
+    (["train", "reinforce", "--n-envs", "2"], "n_envs=2"),
+    (["evaluate", "no/such/run"], "no model at"),
+])  # fmt: skip
+def test_errors_exit_before_training(argv, message, tmp_path, capsys):
     with pytest.raises(SystemExit) as error:
-        main(["train", "reinforce", "--env", "CartPole-v1", "--n-envs", "2", "--log-dir", str(tmp_path)])
+        main([*argv, "--log-dir", str(tmp_path)] if argv[0] == "train" else argv)
     assert error.value.code == 2
-    assert "n_envs=2" in capsys.readouterr().err
+    assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
 
 
-def test_unknown_algorithm(capsys):
-    with pytest.raises(SystemExit):
-        main(["train", "ppo"])
-    assert "invalid choice: 'ppo'" in capsys.readouterr().err
+def test_help_on_every_subcommand(capsys):
+    for command in (["--help"], ["train", "--help"], ["evaluate", "--help"], ["zoo", "--help"]):
+        with pytest.raises(SystemExit) as error:
+            main(command)
+        assert error.value.code == 0
+    out = capsys.readouterr().out
+    assert all(name in out for name in ("reinforce", "gae_reinforce", "one_step_ac_online", "sac_auto", "sac_fixed"))

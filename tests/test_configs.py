@@ -1,23 +1,142 @@
-"""The report entries of zoo_configs/ equal the classes' defaults (the report's settings)."""
+"""zoo_configs/: every entry loads and builds its model; the report entries equal the defaults; bad input fails early."""
 
 import inspect
-from pathlib import Path
 
 import pytest
+import torch as th
 import yaml
+from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
-from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce
+from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC
+from sb3_hopper.common.config import ALGOS, ConfigError, LinearSchedule, config_dir, load_entry, parse_kwargs
 
-CONFIGS = Path(__file__).parent.parent / "zoo_configs"
-CLASSES = {"reinforce": Reinforce, "gae_reinforce": GAEReinforce, "one_step_ac": OneStepActorCritic}
+ENTRIES = [(algo, env_id) for algo in ALGOS for env_id in yaml.safe_load((config_dir() / f"{algo}.yml").read_text())]
 
 
-@pytest.mark.parametrize("name", CLASSES)
+def test_every_algorithm_has_a_file_with_hopper_and_other_mujoco_entries():
+    for algo in ALGOS:
+        env_ids = set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text()))
+        assert {"Hopper-v4", "Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5"} <= env_ids, algo
+
+
+@pytest.mark.parametrize(("algo", "env_id"), ENTRIES)
+def test_entry_loads_and_constructs(algo, env_id):
+    entry = load_entry(algo, env_id, overrides={"buffer_size": 1000} if algo.startswith("sac") else None)
+    model = entry.make_model(seed=0)
+    assert isinstance(model, ALGOS[algo])
+    assert model.env.num_envs == entry.n_envs and entry.n_timesteps == 100_000
+
+
+@pytest.mark.parametrize("algo", ALGOS)
 @pytest.mark.parametrize("env_id", ["Hopper-v4", "Hopper-v5"])
-def test_report_entry_matches_defaults(name, env_id):
-    entry = yaml.safe_load((CONFIGS / f"{name}.yml").read_text())[env_id]
-    assert entry.pop("n_timesteps") == 100_000 and entry.pop("policy") == "MlpPolicy"
-    defaults = inspect.signature(CLASSES[name]).parameters
-    for key, value in entry.items():
-        assert isinstance(value, (int, float, bool)), f"{key}: {value!r} is not a number (missing !!float?)"
-        assert defaults[key].default == value, key
+def test_report_entry_matches_the_class_defaults(algo, env_id):
+    entry = load_entry(algo, env_id)
+    defaults = inspect.signature(ALGOS[algo]).parameters
+    for key, value in entry.hyperparams.items():
+        if key == "policy_kwargs":
+            assert value == {"net_arch": [256, 256]}  # ReportSAC's default
+        elif key == "online":
+            assert value == (algo == "one_step_ac_online")
+        elif key == "ent_coef":
+            assert value == ("auto" if algo == "sac_auto" else 0.3)
+        else:
+            assert defaults[key].default == value, key
+
+
+def test_variants_differ_by_their_entries():
+    assert load_entry("one_step_ac_online", "Hopper-v4").make_model().online
+    assert not load_entry("one_step_ac", "Hopper-v4").make_model().online
+    fixed = load_entry("sac_fixed", "Hopper-v4", overrides={"buffer_size": 1000}).make_model()
+    assert fixed.ent_coef_optimizer is None and fixed.ent_coef_tensor.item() == pytest.approx(0.3)
+
+
+def write(tmp_path, text):
+    path = tmp_path / "config.yml"
+    path.write_text(text)
+    return path
+
+
+def test_zoo_keys(tmp_path):
+    path = write(
+        tmp_path,
+        """
+CartPole-v1:
+  n_timesteps: !!float 2e4
+  policy: 'MlpPolicy'
+  n_envs: 4
+  n_steps: 32
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  frame_stack: 2
+  env_wrapper:
+    - gymnasium.wrappers.TimeLimit: {max_episode_steps: 50}
+  callback: stable_baselines3.common.callbacks.StopTrainingOnMaxEpisodes
+  env_kwargs: {sutton_barto_reward: true}
+  learning_rate: lin_1e-3
+  critic_learning_rate: !!float 2e-3
+  policy_kwargs: "dict(net_arch=dict(pi=[32], vf=[16]), activation_fn=nn.ReLU, optimizer_class=th.optim.AdamW)"
+""",
+    )
+    with pytest.raises(TypeError):  # StopTrainingOnMaxEpisodes needs max_episodes: the callback is built as given
+        load_entry("reinforce", "CartPole-v1", path).make_callbacks()
+    entry = load_entry("reinforce", "CartPole-v1", path, overrides={"callback": None})
+    assert entry.n_timesteps == 20_000 and entry.n_envs == 4 and entry.frame_stack == 2
+    assert entry.normalize == {"norm_obs": True, "norm_reward": False}
+    assert isinstance(entry.hyperparams["learning_rate"], LinearSchedule)
+    assert entry.hyperparams["learning_rate"](0.5) == pytest.approx(5e-4)
+    env = entry.make_env(seed=0)
+    assert isinstance(env, VecNormalize) and isinstance(env.venv, VecFrameStack) and env.num_envs == 4
+    assert env.observation_space.shape == (8,)
+    assert env.get_attr("_max_episode_steps") == [50] * 4  # the configured TimeLimit, outside gym.make's
+    assert env.get_attr("_sutton_barto_reward") == [True] * 4
+    model = entry.make_model(env, seed=0)
+    assert model.lr_schedule(0.5) == pytest.approx(5e-4) and model.critic_lr_schedule(1.0) == pytest.approx(2e-3)
+    assert model.policy.activation_fn is th.nn.ReLU and isinstance(model.policy.optimizer, th.optim.AdamW)
+    assert model.policy.mlp_extractor.value_net[0].out_features == 16
+
+
+BAD = {
+    "no entry": ("Pendulum-v1:\n  n_timesteps: 100\n", "Hopper-v4",
+                 r"no entry for 'Hopper-v4' .*available entries are Pendulum-v1"),
+    "unknown key": ("Hopper-v4:\n  n_timesteps: 100\n  n_critic_update: 3\n", "Hopper-v4",
+                    r"unknown hyperparameter 'n_critic_update' for Reinforce \(did you mean 'n_critic_updates'\?\)"),
+    "string number": ("Hopper-v4:\n  n_timesteps: 100\n  critic_learning_rate: 1e-3\n", "Hopper-v4",
+                      r"critic_learning_rate='1e-3' is a string where a number belongs: write !!float 1e-3"),
+    "bad schedule": ("Hopper-v4:\n  n_timesteps: 100\n  learning_rate: cos_1e-3\n", "Hopper-v4",
+                     r"'cos_1e-3' is a string where a number or a schedule 'lin_<value>' belongs"),
+    "malformed policy_kwargs": ("Hopper-v4:\n  n_timesteps: 100\n  policy_kwargs: 'dict(net_arch=[64, 64]'\n", "Hopper-v4",
+                                r"policy_kwargs=.* is malformed"),
+    "code in policy_kwargs": ("Hopper-v4:\n  n_timesteps: 100\n  policy_kwargs: \"dict(x=__import__('os').system('true'))\"\n",
+                              "Hopper-v4", r"is not allowed in"),
+    "missing budget": ("Hopper-v4:\n  policy: MlpPolicy\n", "Hopper-v4", "n_timesteps is missing"),
+    "bad wrapper": ("Hopper-v4:\n  n_timesteps: 100\n  env_wrapper: no_such_module.Wrapper\n", "Hopper-v4", "cannot import"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", BAD)
+def test_bad_config_fails_before_any_env(case, tmp_path, monkeypatch):
+    text, env_id, message = BAD[case]
+    import sb3_hopper.common.config as config
+
+    monkeypatch.setattr(config, "make_vec_env", lambda *a, **k: pytest.fail("an env was built"))
+    with pytest.raises(ConfigError, match=message):
+        load_entry("reinforce", env_id, write(tmp_path, text))
+
+
+def test_unknown_algorithm_suggests():
+    with pytest.raises(ConfigError, match=r"unknown algorithm 'reinfroce'.* Did you mean 'reinforce'\?"):
+        load_entry("reinfroce", "Hopper-v4")
+
+
+def test_parse_kwargs_never_executes():
+    assert parse_kwargs("dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-0.5)") == {
+        "net_arch": [64, 64], "activation_fn": th.nn.Tanh, "log_std_init": -0.5,
+    }  # fmt: skip
+    assert parse_kwargs({"activation_fn": "nn.ReLU"}) == {"activation_fn": th.nn.ReLU}
+    for text in ["exec('1')", "dict(a=open('x'))", "os.system", "[1, 2]", "lambda: 1"]:
+        with pytest.raises(ConfigError):
+            parse_kwargs(text)
+
+
+def test_classes_in_registry():
+    assert ALGOS["reinforce"] is Reinforce and ALGOS["gae_reinforce"] is GAEReinforce
+    assert ALGOS["one_step_ac_online"] is OneStepActorCritic and ALGOS["sac_fixed"] is ReportSAC

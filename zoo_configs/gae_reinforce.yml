@@ -1,5 +1,8 @@
 # GAEReinforce: REINFORCE with a learned baseline and GAE(lambda), the report's "REINFORCE with GAE".
-Hopper-v4: &hopper-report
+# Zoo format (rl_zoo3): one entry per env id. Numbers with an exponent need !!float (plain YAML reads 1e5 as a string).
+# The Hopper entries are the report's settings (its appendix) and equal the class defaults; the other
+# MuJoCo entries reuse them untuned.
+Hopper-v4: &report
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   learning_rate: !!float 3e-4
@@ -8,4 +11,10 @@ Hopper-v4: &hopper-report
   gae_lambda: 0.95
   n_critic_updates: 80
 
-Hopper-v5: *hopper-report
+Hopper-v5: *report
+HalfCheetah-v4: *report
+HalfCheetah-v5: *report
+Walker2d-v4: *report
+Walker2d-v5: *report
+Ant-v4: *report
+Ant-v5: *report

@@ -1,6 +1,8 @@
-# OneStepActorCritic, the report's "offline" variant (one update at the end of each episode).
-# The online variant is the same entry with online: true.
-Hopper-v4: &hopper-report
+# OneStepActorCritic, offline: one update at the end of each episode (the report's better variant).
+# Zoo format (rl_zoo3): one entry per env id. Numbers with an exponent need !!float (plain YAML reads 1e5 as a string).
+# The Hopper entries are the report's settings (its appendix) and equal the class defaults; the other
+# MuJoCo entries reuse them untuned.
+Hopper-v4: &report
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   learning_rate: !!float 3e-4
@@ -8,4 +10,10 @@ Hopper-v4: &hopper-report
   gamma: 0.99
   online: false
 
-Hopper-v5: *hopper-report
+Hopper-v5: *report
+HalfCheetah-v4: *report
+HalfCheetah-v5: *report
+Walker2d-v4: *report
+Walker2d-v5: *report
+Ant-v4: *report
+Ant-v5: *report

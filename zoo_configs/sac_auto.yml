@@ -1,0 +1,26 @@
+# ReportSAC with the entropy temperature tuned automatically (the report's "AET").
+# Zoo format (rl_zoo3): one entry per env id. Numbers with an exponent need !!float (plain YAML reads 1e5 as a string).
+# The Hopper entries are the report's settings (its appendix) and equal the class defaults; the other
+# MuJoCo entries reuse them untuned.
+Hopper-v4: &report
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  learning_rate: !!float 3e-4
+  buffer_size: 1000000
+  start_steps: 1000
+  learning_starts: 500
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 50
+  ent_coef: 'auto'
+  policy_kwargs: 'dict(net_arch=[256, 256])'
+
+Hopper-v5: *report
+HalfCheetah-v4: *report
+HalfCheetah-v5: *report
+Walker2d-v4: *report
+Walker2d-v5: *report
+Ant-v4: *report
+Ant-v5: *report
