@@ -30,18 +30,8 @@ def main() -> None:
     )
     parser.add_argument("--out", type=Path, default=Path("docs") / "results", help="results folder (from the repo root)")
     args = parser.parse_args()
-    common = [
-        "--env",
-        args.env,
-        "--timesteps",
-        str(args.timesteps),
-        "--seed",
-        str(args.seed),
-        "--threads",
-        "1",
-        "--verbose",
-        "0",
-    ]
+    common = ["--env", args.env, "--timesteps", str(args.timesteps), "--seed", str(args.seed)]
+    common += ["--threads", "1", "--verbose", "0", "--eval-freq", "0"]
     commands = [["sb3-hopper", "train", algo, *common, "--log-dir", str(args.models)] for algo in ALGOS]
 
     def run(command: list[str]) -> str:

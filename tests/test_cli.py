@@ -1,6 +1,7 @@
 """The `sb3-hopper` command: train, evaluate, errors."""
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ import yaml
 
 from sb3_hopper import OneStepActorCritic, Reinforce
 from sb3_hopper.cli import RUN_FILES, main
+from sb3_hopper.zoo import INSTALL_HINT
 
 
 def test_train_on_hopper_writes_every_file_and_evaluate_reads_them(tmp_path, capsys):
@@ -77,3 +79,9 @@ def test_help_on_every_subcommand(capsys):
         assert error.value.code == 0
     out = capsys.readouterr().out
     assert all(name in out for name in ("reinforce", "gae_reinforce", "one_step_ac_online", "sac_auto", "sac_fixed"))
+
+
+def test_without_rl_zoo3_a_clear_message(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "rl_zoo3", None)
+    assert main(["zoo", "train", "--algo", "reinforce"]) == 2
+    assert INSTALL_HINT in capsys.readouterr().err
