@@ -7,7 +7,7 @@ Models start untrained, so episode-mode figures are those of the first episodes 
 episodes: many updates per step).
 
     python bench/throughput.py                 # writes bench/results/throughput.{json,md}
-    python bench/throughput.py --steps 2000 --repeats 2 --out /tmp/bench   # a quick look
+    python bench/throughput.py --steps 2000 --sac-steps 100 --repeats 1 --out bench/results/quick   # a quick look
 """
 
 import argparse
@@ -26,12 +26,12 @@ import gymnasium as gym
 import numpy as np
 import stable_baselines3
 import torch as th
-from stable_baselines3 import A2C
+from stable_baselines3 import A2C, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_hopper
-from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce
+from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC
 
 ENV_ID = "Hopper-v4"
 
@@ -47,9 +47,9 @@ def env_only(steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def training_fps(make_model: Callable[[], BaseAlgorithm], steps: int, repeats: int) -> list[float]:
+def training_fps(make_model: Callable[[], BaseAlgorithm], steps: int, warmup: int, repeats: int) -> list[float]:
     model = make_model()
-    model.learn(max(steps // 4, 100))  # warm-up
+    model.learn(warmup)
     rates = []
     for _ in range(repeats):
         start_steps = model.num_timesteps
@@ -59,39 +59,35 @@ def training_fps(make_model: Callable[[], BaseAlgorithm], steps: int, repeats: i
     return rates
 
 
-def cases() -> dict[str, tuple[Callable[[], BaseAlgorithm], float]]:
-    """name -> (model factory, fraction of --steps it runs)."""
-
-    def env() -> Any:
-        return make_vec_env(ENV_ID, n_envs=1, seed=0)
-
-    return {
-        "SB3 A2C (n_steps=5, its default)": (lambda: A2C("MlpPolicy", env(), seed=0, device="cpu"), 1.0),
-        "SB3 A2C (n_steps=2048)": (lambda: A2C("MlpPolicy", env(), n_steps=2048, seed=0, device="cpu"), 1.0),
-        # An update every step, as the online one-step actor-critic
-        "SB3 A2C (n_steps=1)": (lambda: A2C("MlpPolicy", env(), n_steps=1, seed=0, device="cpu"), 0.25),
-        "Reinforce (episodes, 80 critic steps)": (lambda: Reinforce("MlpPolicy", env(), seed=0, device="cpu"), 1.0),
-        "GAEReinforce (episodes, 80 critic steps)": (lambda: GAEReinforce("MlpPolicy", env(), seed=0, device="cpu"), 1.0),
-        "Reinforce (n_steps=2048, 80 critic steps)": (
-            lambda: Reinforce("MlpPolicy", env(), n_steps=2048, seed=0, device="cpu"),
-            1.0,
-        ),
-        "Reinforce (n_steps=2048, 1 critic step)": (
-            lambda: Reinforce("MlpPolicy", env(), n_steps=2048, n_critic_updates=1, seed=0, device="cpu"),
-            1.0,
-        ),
-        "OneStepActorCritic offline": (lambda: OneStepActorCritic("MlpPolicy", env(), seed=0, device="cpu"), 1.0),
-        "OneStepActorCritic online": (
-            lambda: OneStepActorCritic("MlpPolicy", env(), online=True, seed=0, device="cpu"),
-            0.25,
-        ),
-    }
+def cases(steps: int, sac_steps: int) -> list[tuple[str, type[BaseAlgorithm], dict[str, Any], int, int]]:
+    """(name, class, arguments, timed steps per repeat, warm-up steps), all on one Hopper-v4 env."""
+    # The report's SAC, and SB3's SAC with identical arguments (SB3 cannot split start steps from the first
+    # update, so both start acting and updating at 500 steps: the comparison is the cost of the subclass)
+    sac: dict[str, Any] = dict(
+        learning_rate=3e-4, buffer_size=1_000_000, learning_starts=500, batch_size=512, tau=0.005, gamma=0.99,
+        train_freq=50, gradient_steps=50, policy_kwargs=dict(net_arch=[256, 256]),
+    )  # fmt: skip
+    warm = quarter = max(steps // 4, 100)
+    return [
+        ("SB3 A2C (n_steps=5, its default)", A2C, {}, steps, warm),
+        ("SB3 A2C (n_steps=2048)", A2C, {"n_steps": 2048}, steps, warm),
+        ("SB3 A2C (n_steps=1, an update every step)", A2C, {"n_steps": 1}, quarter, warm),
+        ("Reinforce (episodes, 80 critic steps)", Reinforce, {}, steps, warm),
+        ("GAEReinforce (episodes, 80 critic steps)", GAEReinforce, {}, steps, warm),
+        ("Reinforce (n_steps=2048, 80 critic steps)", Reinforce, {"n_steps": 2048}, steps, warm),
+        ("Reinforce (n_steps=2048, 1 critic step)", Reinforce, {"n_steps": 2048, "n_critic_updates": 1}, steps, warm),
+        ("OneStepActorCritic offline", OneStepActorCritic, {}, steps, warm),
+        ("OneStepActorCritic online", OneStepActorCritic, {"online": True}, quarter, warm),
+        ("SB3 SAC (the report's arguments)", SAC, sac, sac_steps, 1000),
+        ("ReportSAC (same arguments, start_steps=500)", ReportSAC, {**sac, "start_steps": 500}, sac_steps, 1000),
+    ]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=8192, help="timed steps per repeat (default: 8192)")
     parser.add_argument("--repeats", type=int, default=3, help="timed repeats per figure (default: 3)")
+    parser.add_argument("--sac-steps", type=int, default=500, help="timed SAC steps per repeat (default: 500)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results", help="output folder")
     args = parser.parse_args()
@@ -102,8 +98,12 @@ def main() -> None:
     rows = [{"name": "env only (DummyVecEnv, random actions)", "median_fps": env_rate, "fps": [env_rate]}]
     print(f"{rows[0]['name']:<45} {env_rate:8.0f} steps/s", flush=True)
     a2c_rate = None
-    for name, (factory, fraction) in cases().items():
-        rates = training_fps(factory, max(int(args.steps * fraction), 256), args.repeats)
+    for name, cls, kwargs, steps, warmup in cases(args.steps, args.sac_steps):
+
+        def factory(cls: type[BaseAlgorithm] = cls, kwargs: dict[str, Any] = kwargs) -> BaseAlgorithm:
+            return cls("MlpPolicy", make_vec_env(ENV_ID, n_envs=1, seed=0), seed=0, device="cpu", **kwargs)
+
+        rates = training_fps(factory, steps, warmup, args.repeats)
         median = statistics.median(rates)
         a2c_rate = a2c_rate or median
         rows.append({"name": name, "median_fps": median, "fps": rates})
@@ -112,6 +112,9 @@ def main() -> None:
     for row in rows:
         row["vs_env_only"] = row["median_fps"] / env_rate
         row["vs_sb3_a2c_default"] = row["median_fps"] / a2c_rate  # type: ignore[operator]
+    sac_rate = next(row["median_fps"] for row in rows if row["name"].startswith("SB3 SAC"))
+    for row in rows:
+        row["vs_sb3_sac"] = row["median_fps"] / sac_rate if "SAC" in row["name"] else None
     meta = {
         "command": "python " + " ".join(sys.argv),
         "env": ENV_ID,
@@ -138,13 +141,14 @@ def main() -> None:
         f"`{meta['command']}`: {args.repeats} repeats of {args.steps} steps after a warm-up, torch threads "
         f"{args.threads}, {meta['cpu_count']} CPUs; SB3 {stable_baselines3.__version__}, torch {th.__version__}.",
         "",
-        "| run | steps/s (median) | range | / env only | / SB3 A2C default |",
-        "|---|---|---|---|---|",
+        "| run | steps/s (median) | range | / env only | / SB3 A2C default | / SB3 SAC |",
+        "|---|---|---|---|---|---|",
     ]
     for row in rows:
         lines.append(
             f"| {row['name']} | {row['median_fps']:.0f} | {min(row['fps']):.0f}-{max(row['fps']):.0f} | "
-            f"{row['vs_env_only']:.2f} | {row['vs_sb3_a2c_default']:.2f} |"
+            f"{row['vs_env_only']:.2f} | {row['vs_sb3_a2c_default']:.2f} | "
+            + (f"{row['vs_sb3_sac']:.2f} |" if row.get("vs_sb3_sac") else " |")
         )
     (args.out / "throughput.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out / 'throughput.md'}")
