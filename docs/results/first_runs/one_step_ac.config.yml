@@ -1,0 +1,12 @@
+algo: one_step_ac
+env: Hopper-v4
+seed: 0
+n_timesteps: 100000
+config: null
+hyperparams:
+  n_timesteps: 100000
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  critic_learning_rate: 0.001
+  gamma: 0.99
+  online: false
