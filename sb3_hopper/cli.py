@@ -22,7 +22,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_hopper.common.config import ALGOS, ConfigError, ZooEntry, check_algo, load_entry
+from sb3_hopper.common.config import ALGOS, ConfigError, ZooEntry, check_algo, constructor_parameters, load_entry
 
 # log_interval of learn(): on-policy algorithms count updates (episodes, or steps online), SAC episodes
 LOG_INTERVAL = {"one_step_ac_online": 5000, "sac_auto": 10, "sac_fixed": 10}
@@ -102,6 +102,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _plain(value: Any) -> Any:
+    """A YAML-safe copy: numbers, strings, lists and dicts as they are, anything else as its repr."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    if isinstance(value, dict):
+        return {str(key): _plain(item) for key, item in value.items()}
+    return repr(value)
+
+
 def _new_run_dir(log_dir: Path, name: str) -> Path:
     """A fresh folder: an earlier run of the same name is never overwritten."""
     run_dir, index = log_dir / name, 1
@@ -145,6 +156,10 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     config_file = str(args.config) if args.config is not None else None
     config = {"algo": args.algo, "env": args.env, "seed": args.seed, "n_timesteps": n_timesteps, "config": config_file}
     config["hyperparams"] = {**entry.raw, "n_timesteps": n_timesteps}
+    # Every constructor argument as the model holds it, defaults included (for the record; not read back)
+    config["resolved"] = {
+        name: _plain(getattr(model, name)) for name in constructor_parameters(type(model)) if hasattr(model, name)
+    }
     (run_dir / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
     formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
     model.set_logger(configure(str(run_dir), formats if args.verbose > 0 else formats[1:]))

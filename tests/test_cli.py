@@ -22,6 +22,8 @@ def test_train_on_hopper_writes_every_file_and_evaluate_reads_them(tmp_path, cap
     assert f"{result['mean_reward']:.1f} +/- {result['std_reward']:.1f}" in capsys.readouterr().out
     config = yaml.safe_load((run_dir / "config.yml").read_text())
     assert config["hyperparams"]["n_critic_updates"] == 5 and config["hyperparams"]["gae_lambda"] == 0.95
+    assert config["resolved"]["n_critic_updates"] == 5 and config["resolved"]["critic_target"] == "monte_carlo"
+    assert config["resolved"]["learning_rate"] == 3e-4 and config["resolved"]["handle_timeout_termination"] is True
     assert list(np.load(run_dir / "evaluations.npz")["timesteps"]) == [1000, 2000]
     assert "train/value_loss" in (run_dir / "progress.csv").read_text().splitlines()[0]
     assert Reinforce.load(run_dir / "model.zip").num_timesteps == result["timesteps"] >= 2000
