@@ -17,17 +17,18 @@ from typing import Any
 import numpy as np
 import torch as th
 import yaml
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from sb3_hopper.callbacks import AUCEvalCallback
 from sb3_hopper.common.config import ALGOS, ConfigError, ZooEntry, check_algo, constructor_parameters, load_entry
 
 # log_interval of learn(): on-policy algorithms count updates (episodes, or steps online), SAC episodes
 LOG_INTERVAL = {"one_step_ac_online": 5000, "sac_auto": 10, "sac_fixed": 10}
 DEFAULT_LOG_INTERVAL = 100
-RUN_FILES = ("model.zip", "best_model.zip", "evaluations.npz", "config.yml", "progress.csv", "result.json")
+RUN_FILES = ("model.zip", "best_model.zip", "evaluations.npz", "evaluations.csv", "config.yml", "progress.csv", "result.json")
 
 
 def _algo_name(text: str) -> str:
@@ -168,9 +169,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     eval_env = entry.make_env(seed=args.seed + 10_000, n_envs=1, training=False)
     if args.eval_freq > 0:
         callbacks.append(
-            EvalCallback(
+            AUCEvalCallback(
                 eval_env,
-                eval_freq=max(args.eval_freq // env.num_envs, 1),  # EvalCallback counts env.step calls
+                eval_freq=args.eval_freq,
                 n_eval_episodes=args.eval_episodes,
                 best_model_save_path=str(run_dir),
                 log_path=str(run_dir),

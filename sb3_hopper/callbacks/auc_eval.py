@@ -1,0 +1,217 @@
+"""An EvalCallback that counts environment timesteps and logs the area under the evaluation curve."""
+
+import csv
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize, sync_envs_normalization
+
+# numpy.trapz is gone in NumPy 2.4; numpy.trapezoid arrived in 2.0
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz  # type: ignore[attr-defined]
+
+
+def curve_auc(timesteps: Any, mean_returns: Any) -> tuple[float, float]:
+    """
+    Area under a learning curve.
+
+    :param timesteps: evaluation timesteps, increasing
+    :param mean_returns: mean evaluation return at each of them
+    :return: ``(auc, auc_normalized)``: the trapezoid integral of the mean return over timesteps (return x
+        timesteps), and that divided by the timestep span, i.e. the average return over the curve (return
+        units; for a single point, that point's return)
+    """
+    t = np.asarray(timesteps, dtype=np.float64)
+    y = np.asarray(mean_returns, dtype=np.float64)
+    if t.shape != y.shape or t.ndim != 1 or len(t) == 0:
+        raise ValueError(f"timesteps and mean_returns must be 1-D of the same length >= 1, got {t.shape} and {y.shape}")
+    if len(t) == 1:
+        return 0.0, float(y[0])
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("timesteps must be strictly increasing")
+    auc = float(_trapezoid(y, t))
+    return auc, auc / float(t[-1] - t[0])
+
+
+class AUCEvalCallback(EvalCallback):
+    """
+    SB3's ``EvalCallback``, counting **environment timesteps** and keeping the whole learning curve.
+
+    Differences from ``EvalCallback``:
+
+    * ``eval_freq`` counts environment timesteps, whatever the number of training envs (an evaluation
+      runs at the first step at or past each multiple of ``eval_freq``); ``eval_at_start=True`` adds one
+      at the start of training;
+    * the curve (timesteps, per-episode returns and lengths) is kept in memory even without ``log_path``
+      (``timesteps``, ``results``, ``ep_lengths``, ``auc``), and with ``log_path`` written to
+      ``evaluations.npz`` (SB3's keys, plus ``auc`` and ``auc_normalized``) and ``evaluations.csv``;
+    * logs ``eval/mean_reward``, ``eval/std_reward``, ``eval/mean_ep_length``, ``eval/auc`` (the
+      trapezoid integral of the mean return over timesteps) and ``eval/auc_normalized`` (that divided by
+      the timestep span: the average return over the curve);
+    * with ``best_model_save_path``, saves ``best_model.zip`` and, when training uses ``VecNormalize``,
+      its statistics as ``best_model_vecnormalize.pkl``;
+    * ``eval_env`` may be an env id (built with ``make_vec_env``, ``n_eval_envs`` copies evaluated in
+      parallel; wrapped in a frozen ``VecNormalize`` when training normalizes), so rl_zoo3 configs can
+      name it in their ``callback`` list.
+
+    Calling ``on_training_end`` twice (rl_zoo3 does) changes nothing.
+
+    :param eval_env: The environment used for evaluation, or its env id
+    :param eval_freq: Evaluate the agent every ``eval_freq`` environment timesteps
+    :param n_eval_episodes: The number of episodes to test the agent
+    :param eval_at_start: Whether to evaluate once at the start of training
+    :param n_eval_envs: Number of evaluation envs when ``eval_env`` is an env id
+    :param log_path: Path to a folder where the evaluations (``evaluations.npz``, ``evaluations.csv``) will be saved
+    :param best_model_save_path: Path to a folder where the best model according to performance on the eval env will be saved
+    :param deterministic: Whether the evaluation should use a stochastic or deterministic actions
+    :param callback_on_new_best: Callback to trigger when there is a new best model according to the ``mean_reward``
+    :param callback_after_eval: Callback to trigger after every evaluation
+    :param render: Whether to render or not the environment during evaluation
+    :param verbose: Verbosity level: 0 for no output, 1 for indicating information about evaluation results
+    :param warn: Passed to ``evaluate_policy`` (warns if ``eval_env`` has not been wrapped with a Monitor wrapper)
+    :param seed: Seed of the evaluation envs when ``eval_env`` is an env id
+    """
+
+    def __init__(
+        self,
+        eval_env: gym.Env | VecEnv | str,
+        eval_freq: int = 10_000,
+        n_eval_episodes: int = 20,
+        eval_at_start: bool = False,
+        n_eval_envs: int = 1,
+        log_path: str | None = None,
+        best_model_save_path: str | None = None,
+        deterministic: bool = True,
+        callback_on_new_best: BaseCallback | None = None,
+        callback_after_eval: BaseCallback | None = None,
+        render: bool = False,
+        verbose: int = 1,
+        warn: bool = True,
+        seed: int | None = None,
+    ):
+        if not (isinstance(eval_freq, (int, np.integer)) and eval_freq >= 1):
+            raise ValueError(f"eval_freq={eval_freq!r} is invalid: expected a number of timesteps >= 1")
+        if not (isinstance(n_eval_episodes, (int, np.integer)) and n_eval_episodes >= 1):
+            raise ValueError(f"n_eval_episodes={n_eval_episodes!r} is invalid: expected an integer >= 1")
+        if isinstance(eval_env, str):
+            eval_env = make_vec_env(eval_env, n_envs=n_eval_envs, seed=seed)
+        super().__init__(
+            eval_env,
+            callback_on_new_best=callback_on_new_best,
+            callback_after_eval=callback_after_eval,
+            n_eval_episodes=n_eval_episodes,
+            eval_freq=eval_freq,
+            log_path=log_path,
+            best_model_save_path=best_model_save_path,
+            deterministic=deterministic,
+            render=render,
+            verbose=verbose,
+            warn=warn,
+        )
+        self.eval_at_start = eval_at_start
+        self.csv_path = None if log_path is None else os.path.join(log_path, "evaluations.csv")
+        self.timesteps: list[int] = []
+        self.results: list[list[float]] = []
+        self.ep_lengths: list[list[int]] = []
+        self._next_eval = eval_freq
+
+    @property
+    def auc(self) -> tuple[float, float]:
+        """``(auc, auc_normalized)`` of the curve so far (see :func:`curve_auc`)."""
+        return curve_auc(self.timesteps, [np.mean(returns) for returns in self.results])
+
+    def _init_callback(self) -> None:
+        if self.model.get_vec_normalize_env() is not None and not isinstance(self.eval_env, VecNormalize):
+            # Training normalizes: evaluate through frozen statistics, synced before each evaluation
+            self.eval_env = VecNormalize(self.eval_env, training=False, norm_reward=False)
+        super()._init_callback()
+        self._next_eval = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+
+    def _on_training_start(self) -> None:
+        if self.eval_at_start and not self.timesteps:
+            self._evaluate()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps < self._next_eval:
+            return True
+        # The next multiple of eval_freq after this step
+        self._next_eval = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+        return self._evaluate()
+
+    def _evaluate(self) -> bool:
+        if self.model.get_vec_normalize_env() is not None:
+            sync_envs_normalization(self.training_env, self.eval_env)
+        self._is_success_buffer = []
+        episode_rewards, episode_lengths = evaluate_policy(
+            self.model,
+            self.eval_env,
+            n_eval_episodes=self.n_eval_episodes,
+            render=self.render,
+            deterministic=self.deterministic,
+            return_episode_rewards=True,
+            warn=self.warn,
+            callback=self._log_success_callback,
+        )
+        assert isinstance(episode_rewards, list) and isinstance(episode_lengths, list)
+        self.timesteps.append(self.num_timesteps)
+        self.results.append([float(reward) for reward in episode_rewards])
+        self.ep_lengths.append([int(length) for length in episode_lengths])
+        auc, auc_normalized = self.auc
+        mean_reward, std_reward = float(np.mean(episode_rewards)), float(np.std(episode_rewards))
+        self.last_mean_reward = mean_reward
+        if self.log_path is not None:
+            self._write(auc, auc_normalized)
+
+        if self.verbose >= 1:
+            print(f"Eval num_timesteps={self.num_timesteps}, episode_reward={mean_reward:.2f} +/- {std_reward:.2f}, "
+                  f"auc_normalized={auc_normalized:.2f}")  # fmt: skip
+        self.logger.record("eval/mean_reward", mean_reward)
+        self.logger.record("eval/std_reward", std_reward)
+        self.logger.record("eval/mean_ep_length", float(np.mean(episode_lengths)))
+        self.logger.record("eval/auc", auc)
+        self.logger.record("eval/auc_normalized", auc_normalized)
+        if self._is_success_buffer:
+            self.logger.record("eval/success_rate", float(np.mean(self._is_success_buffer)))
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.dump(self.num_timesteps)
+
+        continue_training = True
+        if mean_reward > self.best_mean_reward:
+            if self.verbose >= 1:
+                print("New best mean reward!")
+            if self.best_model_save_path is not None:
+                self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+                vec_normalize = self.model.get_vec_normalize_env()
+                if vec_normalize is not None:
+                    vec_normalize.save(os.path.join(self.best_model_save_path, "best_model_vecnormalize.pkl"))
+            self.best_mean_reward = mean_reward
+            if self.callback_on_new_best is not None:
+                continue_training = self.callback_on_new_best.on_step()
+        if self.callback is not None:
+            continue_training = continue_training and self._on_event()
+        return continue_training
+
+    def _write(self, auc: float, auc_normalized: float) -> None:
+        assert self.log_path is not None and self.csv_path is not None
+        # Same keys as SB3's evaluations.npz (per-episode returns may vary in count only if n_eval_episodes changes)
+        np.savez(
+            self.log_path,
+            timesteps=np.array(self.timesteps),
+            results=np.array(self.results),
+            ep_lengths=np.array(self.ep_lengths),
+            auc=auc,
+            auc_normalized=auc_normalized,
+        )
+        means = [float(np.mean(returns)) for returns in self.results]
+        with open(self.csv_path, "w", newline="") as file:
+            writer = csv.writer(file)
+            writer.writerow(["timesteps", "mean_reward", "std_reward", "mean_ep_length", "auc", "auc_normalized", "returns"])
+            for index, timestep in enumerate(self.timesteps):
+                returns, lengths = self.results[index], self.ep_lengths[index]
+                auc_so_far, normalized_so_far = curve_auc(self.timesteps[: index + 1], means[: index + 1])
+                row = [timestep, means[index], np.std(returns), np.mean(lengths), auc_so_far, normalized_so_far]
+                writer.writerow([*row, " ".join(f"{value:.6g}" for value in returns)])

@@ -1,0 +1,95 @@
+"""AUCEvalCallback: AUC on known curves, timestep-based frequency, best model, SB3's own algorithms."""
+
+import numpy as np
+import pytest
+from envs import TargetEnv
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_hopper import OneStepActorCritic, Reinforce
+from sb3_hopper.callbacks import AUCEvalCallback, curve_auc
+
+
+@pytest.mark.parametrize(("timesteps", "returns", "auc", "normalized"), [
+    ([0, 1000, 2000], [5.0, 5.0, 5.0], 10_000.0, 5.0),  # constant
+    ([0, 1000], [0.0, 100.0], 50_000.0, 50.0),  # linear: half the rectangle
+    ([0, 100, 1000], [0.0, 10.0, 10.0], 500.0 + 9000.0, 9500.0 / 1000),  # uneven spacing
+    ([1000, 3000], [2.0, 4.0], 6000.0, 3.0),  # divided by the span from the first evaluation, not by 3000
+    ([500], [7.0], 0.0, 7.0),  # a single point: no area, its return as the average
+])  # fmt: skip
+def test_curve_auc(timesteps, returns, auc, normalized):
+    assert curve_auc(timesteps, returns) == (pytest.approx(auc), pytest.approx(normalized))
+
+
+def test_curve_auc_rejects_bad_curves():
+    with pytest.raises(ValueError, match="strictly increasing"):
+        curve_auc([0, 0], [1, 2])
+    with pytest.raises(ValueError, match="same length"):
+        curve_auc([0, 1], [1])
+
+
+@pytest.mark.parametrize("n_envs", [1, 4])
+def test_eval_freq_counts_timesteps(n_envs, tmp_path):
+    callback = AUCEvalCallback(TargetEnv(), eval_freq=100, n_eval_episodes=2, eval_at_start=True, log_path=str(tmp_path),
+                               verbose=0, warn=False)  # fmt: skip
+    model = Reinforce("MlpPolicy", make_vec_env(TargetEnv, n_envs=n_envs), n_steps=10, n_critic_updates=1, seed=0)
+    model.learn(400, callback=callback)
+    assert callback.timesteps == [0, 100, 200, 300, 400]
+    saved = np.load(tmp_path / "evaluations.npz")
+    np.testing.assert_array_equal(saved["timesteps"], callback.timesteps)
+    assert saved["results"].shape == (5, 2) and saved["ep_lengths"].shape == (5, 2)
+    auc, normalized = curve_auc(callback.timesteps, saved["results"].mean(axis=1))
+    assert float(saved["auc"]) == pytest.approx(auc) and float(saved["auc_normalized"]) == pytest.approx(normalized)
+    rows = (tmp_path / "evaluations.csv").read_text().splitlines()
+    assert rows[0].startswith("timesteps,mean_reward") and len(rows) == 6
+    assert float(rows[-1].split(",")[5]) == pytest.approx(normalized)
+
+
+def test_curve_kept_without_log_path_and_logged(tmp_path):
+    callback = AUCEvalCallback(TargetEnv(), eval_freq=50, n_eval_episodes=1, verbose=0, warn=False)
+    model = OneStepActorCritic("MlpPolicy", TargetEnv(), seed=0)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(200, callback=callback)
+    assert callback.timesteps == [50, 100, 150, 200] and len(callback.results) == 4
+    header = (tmp_path / "progress.csv").read_text().splitlines()[0].split(",")
+    assert {"eval/mean_reward", "eval/std_reward", "eval/auc", "eval/auc_normalized"} <= set(header)
+    # Finishing twice (rl_zoo3 calls on_training_end again) changes nothing
+    callback.on_training_end()
+    callback.on_training_end()
+    assert len(callback.timesteps) == 4
+
+
+def test_best_model_and_vecnormalize_saved_on_improvement(tmp_path):
+    env = VecNormalize(make_vec_env(TargetEnv, n_envs=2, seed=0))
+    callback = AUCEvalCallback(TargetEnv(), eval_freq=100, n_eval_episodes=2,
+                               best_model_save_path=str(tmp_path), verbose=0, warn=False)  # fmt: skip
+    model = Reinforce("MlpPolicy", env, n_steps=10, n_critic_updates=1, seed=0)
+    model.learn(300, callback=CallbackList([callback, CheckpointCallback(100, str(tmp_path / "ckpt"))]))
+    assert isinstance(callback.eval_env, VecNormalize) and not callback.eval_env.training
+    assert (tmp_path / "best_model.zip").is_file() and (tmp_path / "best_model_vecnormalize.pkl").is_file()
+    assert callback.best_mean_reward == max(np.mean(r) for r in callback.results)
+
+
+def test_env_id_with_parallel_eval_envs():
+    callback = AUCEvalCallback("Pendulum-v1", eval_freq=200, n_eval_episodes=4, n_eval_envs=2, seed=0, verbose=0)
+    assert callback.eval_env.num_envs == 2
+    PPO("MlpPolicy", "Pendulum-v1", n_steps=200, batch_size=50, seed=0).learn(400, callback=callback)
+    assert callback.timesteps == [200, 400] and all(len(r) == 4 for r in callback.results)
+
+
+def test_inside_sb3_sac():
+    callback = AUCEvalCallback(make_vec_env("Pendulum-v1", seed=1), eval_freq=100, n_eval_episodes=1, verbose=0)
+    SAC("MlpPolicy", "Pendulum-v1", learning_starts=50, batch_size=32, policy_kwargs=dict(net_arch=[16]), seed=0).learn(
+        300, callback=callback
+    )
+    assert callback.timesteps == [100, 200, 300]
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="eval_freq=0"):
+        AUCEvalCallback(TargetEnv(), eval_freq=0)
+    with pytest.raises(ValueError, match="n_eval_episodes=0"):
+        AUCEvalCallback(TargetEnv(), n_eval_episodes=0)
