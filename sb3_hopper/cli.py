@@ -67,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sb3-hopper", description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,zoo}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,reproduce,table,plot,zoo}")
 
     train = commands.add_parser("train", help="train from a config entry, evaluating periodically")
     train.add_argument("algo", type=_algo_name, metavar="ALGO", help=f"one of: {', '.join(ALGOS)}")
@@ -96,6 +96,27 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seeds", type=int, nargs="+", default=[0], help="evaluation env seeds (default: 0)")
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions instead of the deterministic policy")
     evaluate.add_argument("--device", default="cpu", help="torch device (default: cpu)")
+
+    reproduce = commands.add_parser("reproduce", help="the report's protocol over rows x seeds: table and figure")
+    reproduce.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
+    reproduce.add_argument("--env", default="Hopper-v4", help="env id (default: Hopper-v4)")
+    reproduce.add_argument("--rows", nargs="+", default=None, help="rows to run (default: the report's six)")
+    reproduce.add_argument("--extra-rows", action="store_true", help="add SB3's A2C, PPO and TD3 with their defaults")
+    reproduce.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default: 0 1 2 3 4)")
+    reproduce.add_argument("--timesteps", type=_positive_int, default=None, help="steps a run (default: 100000)")
+    reproduce.add_argument("--eval-freq", type=_positive_int, default=None, help="steps between evaluations (default: 1000)")
+    reproduce.add_argument("--eval-episodes", type=_positive_int, default=None, help="episodes an evaluation (default: 20)")
+    reproduce.add_argument("--final-episodes", type=_positive_int, default=None, help="episodes for the best weights (50)")
+    reproduce.add_argument("--workers", type=_positive_int, default=None, help="parallel runs (default: the CPU count)")
+    reproduce.add_argument("--quick", action="store_true", help="tiny budgets, 2 seeds: every file in a few minutes")
+    reproduce.add_argument("--dry-run", action="store_true", help="print the plan and a time estimate, train nothing")
+    reproduce.add_argument(
+        "-p", "--hyperparams", type=_override, nargs="+", action="extend", default=[], metavar="KEY=VALUE",
+        help="override entry keys of every row of ours, e.g. -p buffer_size=100000",
+    )  # fmt: skip
+    for name, text in (("table", "rebuild results.csv and table.md"), ("plot", "rebuild learning_curves.png")):
+        rebuild = commands.add_parser(name, help=f"{text} from a results folder, without training")
+        rebuild.add_argument("out", type=Path, help="a results folder of `reproduce`")
 
     zoo = commands.add_parser("zoo", help="rl_zoo3's train/enjoy with our algorithms and configs (the `zoo` extra)")
     zoo.add_argument("zoo_command", choices=["train", "enjoy"], help="the rl_zoo3 script")
@@ -254,6 +275,53 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def _protocol(args: argparse.Namespace) -> Any:
+    from dataclasses import replace
+
+    from sb3_hopper.experiments.reproduce import EXTRA_ROWS, QUICK, Protocol, parse_rows
+
+    protocol = QUICK if args.quick else Protocol()
+    rows = parse_rows(args.rows) if args.rows else protocol.rows
+    if args.extra_rows:
+        rows = rows + tuple(row.name for row in EXTRA_ROWS if row.name not in rows)
+    changes = {
+        "env_id": args.env,
+        "rows": rows,
+        "seeds": tuple(args.seeds) if args.seeds else protocol.seeds,
+        "extra": dict(args.hyperparams),
+    }
+    for key in ("timesteps", "eval_freq", "eval_episodes", "final_episodes"):
+        if getattr(args, key) is not None:
+            changes[key] = getattr(args, key)
+    return replace(protocol, **changes)
+
+
+def _experiments(command: str, args: argparse.Namespace) -> int:
+    try:
+        import matplotlib  # noqa: F401
+        import scipy  # noqa: F401
+        import tqdm  # noqa: F401
+    except ImportError as error:
+        print(f"{command} needs the experiments extra ({error.name} is missing): pip install \"sb3-hopper[experiments]\"",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    from sb3_hopper.experiments.report import write_plot, write_table
+    from sb3_hopper.experiments.reproduce import dry_run, reproduce
+
+    if command == "table":
+        print(write_table(args.out))
+    elif command == "plot":
+        print(write_plot(args.out))
+    elif args.dry_run:
+        dry_run(_protocol(args), args.out, args.workers)
+    else:
+        results = reproduce(_protocol(args), args.out, args.workers)
+        if any("error" in result for result in results):
+            return 1
+        print((args.out / "table.md").read_text())
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -262,6 +330,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return run_zoo(args.zoo_command, args.zoo_args)
     try:
+        if args.command in ("reproduce", "table", "plot"):
+            return _experiments(args.command, args)
         if args.command == "train":
             result = train(args)
             print(
@@ -276,7 +346,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"seed {seed}: {mean:.1f} +/- {std:.1f} over {args.episodes} episodes")
             print(f"{result['algo']} on {result['env']}: {result['mean_reward']:.1f} +/- {result['std_reward']:.1f} "
                   f"over {result['episodes']} episodes")  # fmt: skip
-    except ConfigError as error:  # a bad config entry or hyperparameter, raised before training
+    except ValueError as error:  # a bad config entry, row or hyperparameter, raised before training
+        if not isinstance(error, ConfigError) and args.command != "reproduce":
+            raise
         parser.error(str(error))
     except KeyboardInterrupt:
         return 130

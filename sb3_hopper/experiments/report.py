@@ -1,0 +1,109 @@
+"""The results table and the learning-curve figure of a ``reproduce`` folder, rebuilt from its runs alone."""
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_hopper.experiments.reproduce import ROWS
+
+RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
+                  "best_eval_mean", "auc", "auc_normalized", "evaluations", "train_seconds")  # fmt: skip
+
+
+def load_runs(out: Path) -> list[dict[str, Any]]:
+    """Every finished run of a results folder (a run's folder appears only once it is complete)."""
+    runs = [json.loads(path.read_text()) for path in sorted((out / "runs").glob("*/seed*/result.json"))]
+    order = list(ROWS)
+    return sorted(runs, key=lambda run: (order.index(run["row"]) if run["row"] in order else len(order), run["seed"]))
+
+
+def load_curve(out: Path, row: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    data = np.load(out / "runs" / row / f"seed{seed}" / "evaluations.npz")
+    return data["timesteps"].astype(float), data["results"].mean(axis=1)
+
+
+def iqm_ci(values: list[float], confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """Interquartile mean over seeds with a percentile bootstrap confidence interval (rliable's method, via SciPy)."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=float)
+    iqm = float(stats.trim_mean(x, 0.25))
+    if len(x) < 2 or np.all(x == x[0]):
+        return iqm, iqm, iqm
+    interval = stats.bootstrap(
+        (x,), lambda sample, axis=-1: stats.trim_mean(sample, 0.25, axis=axis), confidence_level=confidence,
+        method="percentile", n_resamples=2000, rng=np.random.default_rng(seed),
+    ).confidence_interval  # fmt: skip
+    return iqm, float(interval.low), float(interval.high)
+
+
+def write_table(out: Path) -> str:
+    """Write ``results.csv`` (one line a run) and ``table.md`` (the report's format); return the markdown."""
+    runs = load_runs(out)
+    with open(out / "results.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=RESULT_COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(runs)
+    protocol = json.loads((out / "protocol.json").read_text()) if (out / "protocol.json").is_file() else {}
+    by_row: dict[str, list[dict[str, Any]]] = {}
+    for run in runs:
+        by_row.setdefault(run["row"], []).append(run)
+    lines = [
+        f"# Results on {protocol.get('env_id', runs[0]['env'] if runs else '?')}",
+        "",
+        f"Protocol: {protocol.get('timesteps', '?')} steps a run; evaluation of {protocol.get('eval_episodes', '?')} "
+        f"deterministic episodes every {protocol.get('eval_freq', '?')} steps and at the start; "
+        f"performance = the best weights of a run over {protocol.get('final_episodes', '?')} episodes.",
+        "",
+        "| algorithm | seeds | performance (mean ± std over seeds) | performance IQM [95% CI] "
+        "| sample efficiency: AUC normalized = average return over the curve (mean ± std) "
+        "| AUC, return x steps / 1e3 (mean ± std) | report: performance | report: AUC (unit unstated) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, row_runs in by_row.items():
+        row = ROWS.get(name)
+        performance = [run["performance"] for run in row_runs]
+        normalized = [run["auc_normalized"] for run in row_runs]
+        auc = [run["auc"] / 1e3 for run in row_runs]
+        iqm, low, high = iqm_ci(performance)
+        report = row.report if row is not None else None
+        lines.append(
+            f"| {row.label if row else name} | {len(row_runs)} | {np.mean(performance):.0f} ± {np.std(performance):.0f} | "
+            f"{iqm:.0f} [{low:.0f}, {high:.0f}] | {np.mean(normalized):.0f} ± {np.std(normalized):.0f} | "
+            f"{np.mean(auc):.0f} ± {np.std(auc):.0f} | "
+            + (f"{report[0]:.0f} ± {report[1]:.0f} | {report[2]:.0f} ± {report[3]:.0f} |" if report else "- | - |")
+        )
+    text = "\n".join(lines) + "\n"
+    (out / "table.md").write_text(text)
+    return text
+
+
+def write_plot(out: Path) -> Path:
+    """``learning_curves.png``: mean evaluation return vs timesteps, shaded ± std over seeds, a line per row."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = load_runs(out)
+    figure, axes = plt.subplots(figsize=(8, 5))
+    for name in dict.fromkeys(run["row"] for run in runs):
+        curves = [load_curve(out, name, run["seed"]) for run in runs if run["row"] == name]
+        grid = curves[0][0]
+        values = np.stack([np.interp(grid, t, y) for t, y in curves])
+        mean, std = values.mean(axis=0), values.std(axis=0)
+        label = ROWS[name].label if name in ROWS else name
+        (line,) = axes.plot(grid, mean, label=f"{label} ({len(curves)} seeds)")
+        axes.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+    env = runs[0]["env"] if runs else ""
+    axes.set(xlabel="timesteps", ylabel="mean evaluation return", title=f"{env}: mean ± std over seeds")
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    path = out / "learning_curves.png"
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path

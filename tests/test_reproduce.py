@@ -1,0 +1,104 @@
+"""sb3-hopper reproduce: every file on tiny budgets, resume without recomputing, table/plot rebuilt identically."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("matplotlib")
+pytest.importorskip("scipy")
+
+from sb3_hopper.cli import main  # noqa: E402
+import sb3_hopper.experiments.reproduce as reproduce_module  # noqa: E402
+from sb3_hopper.experiments.report import iqm_ci  # noqa: E402
+from sb3_hopper.experiments.reproduce import Protocol, reproduce  # noqa: E402
+
+TINY = Protocol(
+    timesteps=400, eval_freq=200, eval_episodes=1, final_episodes=2, seeds=(0, 1), rows=("reinforce", "one_step_ac", "sac_auto"),
+    extra={"buffer_size": 2000, "start_steps": 100, "learning_starts": 100, "batch_size": 32, "gradient_steps": 5},
+)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("results")
+    runs = reproduce(TINY, out, workers=2, echo=lambda _: None)
+    assert len(runs) == 6 and not any("error" in run for run in runs)
+    return out
+
+
+def test_every_file(results):
+    for name in ("protocol.json", "results.csv", "table.md", "learning_curves.png"):
+        assert (results / name).is_file(), name
+    for row in TINY.rows:
+        for seed in TINY.seeds:
+            run = results / "runs" / row / f"seed{seed}"
+            assert {"result.json", "evaluations.npz", "evaluations.csv", "best_model.zip"} <= {p.name for p in run.iterdir()}
+            result = json.loads((run / "result.json").read_text())
+            assert result["evaluations"] == 3 and result["final_episodes"] == 2  # at 0, 200 and 400 steps
+    table = (results / "table.md").read_text()
+    assert "REINFORCE without GAE" in table and "SAC, auto-tuned alpha" in table and "1508 ± 38" in table
+    assert len((results / "results.csv").read_text().splitlines()) == 7
+
+
+def test_resume_skips_finished_runs(results):
+    before = {path: path.stat().st_mtime_ns for path in results.glob("runs/*/seed*/result.json")}
+    messages = []
+    reproduce(TINY, results, workers=1, echo=messages.append)
+    assert messages[0].startswith("6 runs already there, 0 to run")
+    assert before == {path: path.stat().st_mtime_ns for path in results.glob("runs/*/seed*/result.json")}
+
+
+def test_table_and_plot_rebuild_identically(results, capsys):
+    table, csv, png = ((results / name).read_bytes() for name in ("table.md", "results.csv", "learning_curves.png"))
+    for name in ("table.md", "results.csv", "learning_curves.png"):
+        (results / name).unlink()
+    assert main(["table", str(results)]) == 0 and main(["plot", str(results)]) == 0
+    assert (results / "table.md").read_bytes() == table and (results / "results.csv").read_bytes() == csv
+    assert (results / "learning_curves.png").read_bytes() == png
+
+
+def test_half_written_run_is_never_read_and_is_redone(results, tmp_path):
+    out = tmp_path / "partial"
+    (out / "runs" / "reinforce" / ".seed0.tmp").mkdir(parents=True)
+    (out / "runs" / "reinforce" / ".seed0.tmp" / "evaluations.npz").write_text("half")
+    protocol = Protocol(**{**TINY.__dict__, "rows": ("reinforce",), "seeds": (0,)})
+    assert reproduce_module.plan(protocol, out) == [("reinforce", 0)]
+    runs = reproduce(protocol, out, workers=1, echo=lambda _: None)
+    assert runs[0]["row"] == "reinforce" and not (out / "runs" / "reinforce" / ".seed0.tmp").exists()
+
+
+def test_a_failing_run_is_reported_and_the_others_go_on(tmp_path, monkeypatch):
+    original = reproduce_module._make_model
+
+    def failing(row, protocol, seed):
+        if row == "one_step_ac" and seed == 1:
+            raise RuntimeError("boom")
+        return original(row, protocol, seed)
+
+    monkeypatch.setattr(reproduce_module, "_make_model", failing)
+    messages = []
+    protocol = Protocol(**{**TINY.__dict__, "rows": ("one_step_ac",)})
+    runs = reproduce(protocol, tmp_path, workers=1, echo=messages.append)
+    assert [("error" in run) for run in runs] == [False, True]
+    assert any("one_step_ac seed 1 failed" in message and "boom" in message for message in messages)
+    assert (tmp_path / "table.md").is_file()
+
+
+def test_dry_run_prints_the_plan(tmp_path, capsys):
+    assert main(["reproduce", "--dry-run", "--out", str(tmp_path), "--rows", "reinforce", "--seeds", "0", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "reinforce: 2 runs" in out and "estimated" in out and "100000 steps per run" in out
+    assert not (tmp_path / "runs").exists()
+
+
+def test_unknown_row(capsys):
+    with pytest.raises(SystemExit):
+        main(["reproduce", "--rows", "reinforce", "dqn", "--dry-run"])
+    assert "unknown rows ['dqn']" in capsys.readouterr().err
+
+
+def test_iqm_ci():
+    iqm, low, high = iqm_ci([1.0, 2.0, 3.0, 4.0, 100.0])
+    assert iqm == pytest.approx(3.0) and low <= iqm <= high
+    assert iqm_ci([5.0]) == (5.0, 5.0, 5.0)
