@@ -8,15 +8,20 @@ import pytest
 pytest.importorskip("matplotlib")
 pytest.importorskip("scipy")
 
-from sb3_hopper.cli import main  # noqa: E402
-import sb3_hopper.experiments.reproduce as reproduce_module  # noqa: E402
-from sb3_hopper.experiments.report import iqm_ci  # noqa: E402
-from sb3_hopper.experiments.reproduce import Protocol, reproduce  # noqa: E402
+import sb3_hopper.experiments.reproduce as reproduce_module
+from sb3_hopper.cli import main
+from sb3_hopper.experiments.report import iqm_ci
+from sb3_hopper.experiments.reproduce import Protocol, reproduce
 
 TINY = Protocol(
-    timesteps=400, eval_freq=200, eval_episodes=1, final_episodes=2, seeds=(0, 1), rows=("reinforce", "one_step_ac", "sac_auto"),
+    timesteps=400,
+    eval_freq=200,
+    eval_episodes=1,
+    final_episodes=2,
+    seeds=(0, 1),
+    rows=("reinforce", "one_step_ac", "sac_auto"),
     extra={"buffer_size": 2000, "start_steps": 100, "learning_starts": 100, "batch_size": 32, "gradient_steps": 5},
-)  # fmt: skip
+)
 
 
 @pytest.fixture(scope="module")
