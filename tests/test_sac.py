@@ -103,3 +103,12 @@ def test_save_load_with_replay_buffer_continues(tmp_path):
     updates = loaded._n_updates
     loaded.learn(100, reset_num_timesteps=False)
     assert loaded._n_updates > updates and loaded.num_timesteps == 400
+
+
+def test_with_start_steps_equal_to_learning_starts_it_is_sb3_sac():
+    # The subclass changes nothing but the end of the random phase: same seed, same parameters
+    common = dict(learning_starts=100, train_freq=20, gradient_steps=5, **SMALL)
+    ours = ReportSAC("MlpPolicy", "Pendulum-v1", start_steps=100, **common).learn(300)
+    theirs = SAC("MlpPolicy", "Pendulum-v1", **common).learn(300)
+    for (name, a), b in zip(ours.policy.state_dict().items(), theirs.policy.state_dict().values(), strict=True):
+        assert th.equal(a, b), name
