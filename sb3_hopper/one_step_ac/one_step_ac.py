@@ -1,14 +1,12 @@
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar
 
 import torch as th
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_hopper.common.pg_algorithm import PolicyGradientAlgorithm
 from sb3_hopper.common.policies import PGActorCriticPolicy
 from sb3_hopper.one_step_ac.policies import MlpPolicy
-
-SelfOneStepActorCritic = TypeVar("SelfOneStepActorCritic", bound="OneStepActorCritic")
 
 
 class OneStepActorCritic(PolicyGradientAlgorithm):
@@ -105,22 +103,4 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
             seed=seed,
             device=device,
             _init_setup_model=_init_setup_model,
-        )
-
-    def learn(
-        self: SelfOneStepActorCritic,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 10,
-        tb_log_name: str = "OneStepActorCritic",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfOneStepActorCritic:
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
         )

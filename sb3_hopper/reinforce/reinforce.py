@@ -1,15 +1,13 @@
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar
 
 import torch as th
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_hopper.common.buffers import CriticTarget
 from sb3_hopper.common.pg_algorithm import PolicyGradientAlgorithm
 from sb3_hopper.common.policies import PGActorCriticPolicy
 from sb3_hopper.reinforce.policies import MlpPolicy
-
-SelfReinforce = TypeVar("SelfReinforce", bound="Reinforce")
 
 
 class Reinforce(PolicyGradientAlgorithm):
@@ -106,27 +104,6 @@ class Reinforce(PolicyGradientAlgorithm):
             device=device,
             _init_setup_model=_init_setup_model,
         )
-
-    def learn(
-        self: SelfReinforce,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 10,
-        tb_log_name: str = "Reinforce",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfReinforce:
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
-
-
-SelfGAEReinforce = TypeVar("SelfGAEReinforce", bound="GAEReinforce")
 
 
 class GAEReinforce(PolicyGradientAlgorithm):
@@ -226,22 +203,4 @@ class GAEReinforce(PolicyGradientAlgorithm):
             seed=seed,
             device=device,
             _init_setup_model=_init_setup_model,
-        )
-
-    def learn(
-        self: SelfGAEReinforce,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 10,
-        tb_log_name: str = "GAEReinforce",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfGAEReinforce:
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
         )

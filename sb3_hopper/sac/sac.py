@@ -1,12 +1,10 @@
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 from stable_baselines3 import SAC
 from stable_baselines3.common.noise import ActionNoise
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.sac.policies import SACPolicy
-
-SelfReportSAC = TypeVar("SelfReportSAC", bound="ReportSAC")
 
 # The report's fixed entropy temperature
 FIXED_ALPHA = 0.3
@@ -106,21 +104,3 @@ class ReportSAC(SAC):
     ) -> tuple[np.ndarray, np.ndarray]:
         # SB3 passes learning_starts as the end of the random-action phase: use start_steps instead
         return super()._sample_action(self.start_steps, action_noise, n_envs)
-
-    def learn(
-        self: SelfReportSAC,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 4,
-        tb_log_name: str = "ReportSAC",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfReportSAC:
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
