@@ -107,3 +107,13 @@ def test_iqm_ci():
     iqm, low, high = iqm_ci([1.0, 2.0, 3.0, 4.0, 100.0])
     assert iqm == pytest.approx(3.0) and low <= iqm <= high
     assert iqm_ci([5.0]) == (5.0, 5.0, 5.0)
+
+
+def test_runs_report_their_steps_to_the_progress_counter(tmp_path, monkeypatch):
+    import multiprocessing
+
+    counter = multiprocessing.Value("q", 0)
+    monkeypatch.setattr(reproduce_module, "_STEPS", counter)
+    protocol = Protocol(**{**TINY.__dict__, "rows": ("one_step_ac",), "seeds": (0,), "timesteps": 1200})
+    reproduce_module.train_run("one_step_ac", 0, protocol, tmp_path)
+    assert 1000 <= counter.value <= 1200  # reported every 500 steps

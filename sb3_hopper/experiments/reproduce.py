@@ -103,6 +103,36 @@ def _make_model(row: str, protocol: Protocol, seed: int) -> Any:
     return cls("MlpPolicy", make_vec_env(protocol.env_id, seed=seed), seed=seed, device="cpu")
 
 
+# Timesteps trained by the runs of this process tree, shown by the parent's progress bar (set in each worker)
+_STEPS: Any = None
+_STEP_REPORT = 500
+
+
+def _count_steps_callback() -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CountSteps(BaseCallback):
+        """Adds the run's timesteps to the shared counter every few hundred steps."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self._reported = 0
+
+        def _on_step(self) -> bool:
+            if _STEPS is not None and self.num_timesteps - self._reported >= _STEP_REPORT:
+                with _STEPS.get_lock():
+                    _STEPS.value += self.num_timesteps - self._reported
+                self._reported = self.num_timesteps
+            return True
+
+    return CountSteps()
+
+
+def _init_worker(counter: Any) -> None:
+    global _STEPS
+    _STEPS = counter
+
+
 def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: bool = False) -> dict[str, Any]:
     """Train one (row, seed), re-evaluate its best weights, write its folder; skipped when already there."""
     import torch as th
@@ -128,7 +158,7 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
         verbose=0,
     )
     start = time.perf_counter()
-    model.learn(protocol.timesteps, callback=evaluation, progress_bar=progress_bar)
+    model.learn(protocol.timesteps, callback=[evaluation, _count_steps_callback()], progress_bar=progress_bar)
     train_seconds = time.perf_counter() - start
 
     # The best weights, evaluated on an env of another seed
@@ -161,9 +191,9 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     return result
 
 
-def _worker(row: str, seed: int, protocol: Protocol, out: str) -> dict[str, Any]:
+def _worker(row: str, seed: int, protocol: Protocol, out: str, progress_bar: bool = False) -> dict[str, Any]:
     try:
-        return train_run(row, seed, protocol, Path(out))
+        return train_run(row, seed, protocol, Path(out), progress_bar=progress_bar)
     except Exception:
         return {"row": row, "seed": seed, "error": traceback.format_exc(limit=5)}
 
@@ -215,26 +245,35 @@ def reproduce(
     echo(f"{len(done)} runs already there, {len(todo)} to run on {workers or os.cpu_count()} workers")
     results = [json.loads((run_dir(out, row, seed) / "result.json").read_text()) for row, seed in done]
     failures = []
+    import multiprocessing
+
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=len(todo), desc="runs", unit="run", disable=not todo or not sys.stderr.isatty())
+    show = bool(todo) and sys.stderr.isatty()
+    bar = tqdm(total=len(todo), desc="runs", unit="run", disable=not show)
     if (workers or os.cpu_count() or 1) == 1:
         for row, seed in todo:
-            result = _worker(row, seed, protocol, str(out))
+            bar.set_postfix_str(f"{row} seed {seed}")
+            result = _worker(row, seed, protocol, str(out), show)
             results.append(result)
             bar.update()
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        counter = multiprocessing.Value("q", 0)
+        total_steps = len(todo) * protocol.timesteps
+        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(counter,)) as pool:
             pending: set[Future] = {pool.submit(_worker, row, seed, protocol, str(out)) for row, seed in todo}
+            last = ""
             try:
                 while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
                     for future in finished:
                         result = future.result()
                         results.append(result)
                         bar.update()
                         if "error" not in result:
-                            bar.set_postfix_str(f"{result['row']} seed {result['seed']}: {result['performance']:.0f}")
+                            last = f"; last: {result['row']} seed {result['seed']} {result['performance']:.0f}"
+                    # The running runs' steps, over all runs still to do
+                    bar.set_postfix_str(f"steps {counter.value}/{total_steps}{last}")
             except KeyboardInterrupt:
                 for future in pending:
                     future.cancel()
