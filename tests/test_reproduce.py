@@ -117,3 +117,10 @@ def test_runs_report_their_steps_to_the_progress_counter(tmp_path, monkeypatch):
     protocol = Protocol(**{**TINY.__dict__, "rows": ("one_step_ac",), "seeds": (0,), "timesteps": 1200})
     reproduce_module.train_run("one_step_ac", 0, protocol, tmp_path)
     assert 1000 <= counter.value <= 1200  # reported every 500 steps
+
+
+def test_an_sb3_row_under_the_same_protocol(tmp_path):
+    protocol = Protocol(**{**TINY.__dict__, "rows": ("a2c",), "seeds": (0,)})
+    (result,) = reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    assert result["row"] == "a2c" and result["evaluations"] == 3
+    assert "SB3 A2C (its defaults)" in (tmp_path / "table.md").read_text()

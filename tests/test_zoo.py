@@ -73,3 +73,25 @@ def test_zoo_train_enjoy_and_optimize(tmp_path, monkeypatch):
                              "--no-optim-plots"]) == 0  # fmt: skip
     reports = list((tmp_path / "logs" / "reinforce").glob("report_Hopper-v4_2-trials-500-random-none_*.csv"))
     assert len(reports) == 1 and "params_critic_learning_rate" in reports[0].read_text().splitlines()[0]
+
+
+def test_auc_eval_callback_as_an_rl_zoo3_callback(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    config = tmp_path / "reinforce.yml"
+    config.write_text(f"""
+Hopper-v4:
+  n_timesteps: 600
+  policy: 'MlpPolicy'
+  n_critic_updates: 2
+  callback:
+    - sb3_hopper.callbacks.AUCEvalCallback:
+        eval_env: Hopper-v4
+        eval_freq: 300
+        n_eval_episodes: 1
+        log_path: {tmp_path / "auc"}
+        verbose: 0
+""")
+    args = ["--algo", "reinforce", "--env", "Hopper-v4", "--conf-file", str(config), "-f", "logs", "--eval-freq", "-1"]
+    assert run_zoo("train", [*args, "--verbose", "0"]) == 0
+    rows = (tmp_path / "auc" / "evaluations.csv").read_text().splitlines()
+    assert [row.split(",")[0] for row in rows[1:]] == ["300", "600"]
