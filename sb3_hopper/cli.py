@@ -64,6 +64,7 @@ def _override(text: str) -> tuple[str, Any]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``sb3-hopper`` and its subcommands."""
     parser = argparse.ArgumentParser(
         prog="sb3-hopper", description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -159,6 +160,7 @@ def _evaluate(model: Any, env: VecEnv, episodes: int, deterministic: bool = True
 
 
 def train(args: argparse.Namespace) -> dict[str, Any]:
+    """``sb3-hopper train``: build from the entry, train, save the run folder, evaluate; return the result."""
     overrides = dict(args.hyperparams)
     if args.n_envs is not None:
         overrides["n_envs"] = args.n_envs
@@ -252,6 +254,7 @@ def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, Path]:
 
 
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
+    """``sb3-hopper evaluate``: mean and std of the return of a saved model, per seed and overall."""
     model, entry, run_dir = _load_run(args.path, args.device)
     per_seed = {}
     for seed in args.seeds:
@@ -323,6 +326,7 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The console script: parse ``argv`` (default: the command line), run the subcommand, return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "zoo":

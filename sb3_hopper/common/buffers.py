@@ -12,6 +12,8 @@ CRITIC_TARGETS: tuple[str, ...] = ("lambda_return", "monte_carlo")
 
 
 class PGRolloutBufferSamples(NamedTuple):
+    """A whole rollout as one batch: observations, actions, values at collection, advantages, critic targets, step indices."""
+
     observations: th.Tensor
     actions: th.Tensor
     old_values: th.Tensor

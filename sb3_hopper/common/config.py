@@ -242,6 +242,7 @@ class ZooEntry:
 
     @property
     def algo_class(self) -> type[BaseAlgorithm]:
+        """The class that trains this entry."""
         return ALGOS[self.algo]
 
     def _wrapper(self) -> Callable[[gym.Env], gym.Env] | None:
@@ -279,6 +280,7 @@ class ZooEntry:
         return env
 
     def make_callbacks(self) -> list[BaseCallback]:
+        """The entry's ``callback`` list, built."""
         return [callback_class(**kwargs) for callback_class, kwargs in self.callback]
 
     def make_model(self, env: VecEnv | None = None, **kwargs: Any) -> BaseAlgorithm:
@@ -289,6 +291,7 @@ class ZooEntry:
 
 
 def read_config(path: str | Path) -> dict[str, Any]:
+    """A zoo-format YAML file as a mapping of env ids to entries, or a ConfigError saying what is wrong with it."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} does not exist")

@@ -21,6 +21,7 @@ def load_runs(out: Path) -> list[dict[str, Any]]:
 
 
 def load_curve(out: Path, row: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A run's evaluation curve: timesteps and mean return."""
     data = np.load(out / "runs" / row / f"seed{seed}" / "evaluations.npz")
     return data["timesteps"].astype(float), data["results"].mean(axis=1)
 

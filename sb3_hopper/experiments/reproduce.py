@@ -65,6 +65,7 @@ QUICK = Protocol(timesteps=2000, eval_freq=1000, eval_episodes=2, final_episodes
 
 
 def run_dir(out: Path, row: str, seed: int) -> Path:
+    """The folder of a finished run."""
     return out / "runs" / row / f"seed{seed}"
 
 
@@ -293,6 +294,7 @@ def reproduce(
 
 
 def dry_run(protocol: Protocol, out: Path, workers: int | None, echo: Callable[[str], None] = print) -> None:
+    """Print the runs still to do and an estimate of their training time from a short calibration."""
     todo = plan(protocol, out)
     n_workers = workers or os.cpu_count() or 1
     echo(f"env {protocol.env_id}; {protocol.timesteps} steps per run; evaluation: {protocol.eval_episodes} episodes every "
@@ -308,6 +310,7 @@ def dry_run(protocol: Protocol, out: Path, workers: int | None, echo: Callable[[
 
 
 def parse_rows(names: Sequence[str]) -> tuple[str, ...]:
+    """Row names checked against ``ROWS``: a ValueError lists the available ones."""
     unknown = [name for name in names if name not in ROWS]
     if unknown:
         raise ValueError(f"unknown rows {unknown}: available are {', '.join(ROWS)}")
