@@ -1,7 +1,6 @@
 """The base class of sb3_hopper's on-policy algorithms: REINFORCE with a baseline and one-step actor-critic."""
 
 import math
-from collections.abc import Callable
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -337,13 +336,12 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
                 "training stopped before the parameters were updated with it"
             )
 
-    def _optimizer_step(
-        self, optimizer: th.optim.Optimizer, loss: th.Tensor, parameters: Callable[[], list[th.nn.Parameter]]
-    ) -> None:
+    def _optimizer_step(self, optimizer: th.optim.Optimizer, loss: th.Tensor) -> None:
         optimizer.zero_grad()
         loss.backward()
         if self.max_grad_norm is not None:
-            th.nn.utils.clip_grad_norm_(parameters(), self.max_grad_norm)
+            # Clip the gradient of the parameters this optimizer updates (the actor's or the critic's)
+            th.nn.utils.clip_grad_norm_([p for group in optimizer.param_groups for p in group["params"]], self.max_grad_norm)
         optimizer.step()
 
     def train(self) -> None:
@@ -383,7 +381,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
         actor_loss = policy_loss + self.ent_coef * entropy_loss
         self._check_finite("policy_loss", actor_loss)
-        self._optimizer_step(self.policy.optimizer, actor_loss, self.policy.actor_parameters)
+        self._optimizer_step(self.policy.optimizer, actor_loss)
 
         # Critic: n_critic_updates full-batch steps of MSE regression on the targets
         value_losses = th.empty(self.n_critic_updates)
@@ -391,7 +389,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             values = self.policy.predict_values(data.observations).flatten()
             value_loss = F.mse_loss(values, data.returns)
             self._check_finite("value_loss", value_loss)
-            self._optimizer_step(self.critic_optimizer, value_loss, self.policy.critic_parameters)
+            self._optimizer_step(self.critic_optimizer, value_loss)
             value_losses[critic_step] = value_loss.detach()
 
         self._n_updates += 1

@@ -26,7 +26,7 @@ ENV_ID = "Hopper-v4"
 
 @dataclass(frozen=True)
 class Row:
-    """A row of the table: a label, the config entry (or SB3 class) that trains it."""
+    """A row of the table: its name (a config entry of ours, or an SB3 class in lower case), label and the report's numbers."""
 
     name: str
     label: str
@@ -77,29 +77,31 @@ def _overrides(row: str, protocol: Protocol) -> dict[str, Any] | None:
     return {key: value for key, value in protocol.extra.items() if key in accepted} or None
 
 
+def _entry(row: str, protocol: Protocol) -> Any:
+    """The config entry of one of our rows, with the protocol's overrides; None for an SB3 row."""
+    from sb3_hopper.common.config import ALGOS, load_entry
+
+    return load_entry(row, protocol.env_id, overrides=_overrides(row, protocol)) if row in ALGOS else None
+
+
 def _eval_env(row: str, protocol: Protocol, seed: int) -> Any:
     """An evaluation env of a row (frozen normalisation when the entry normalizes)."""
     from stable_baselines3.common.env_util import make_vec_env
 
-    from sb3_hopper.common.config import ALGOS, load_entry
-
-    if row in ALGOS:
-        entry = load_entry(row, protocol.env_id, overrides=_overrides(row, protocol))
-        return entry.make_env(seed=seed, n_envs=1, training=False)
-    return make_vec_env(protocol.env_id, seed=seed)
+    entry = _entry(row, protocol)
+    if entry is None:
+        return make_vec_env(protocol.env_id, seed=seed)
+    return entry.make_env(seed=seed, n_envs=1, training=False)
 
 
 def _make_model(row: str, protocol: Protocol, seed: int) -> Any:
     """The model of a row on its training env: our config entry, or an SB3 class with its defaults."""
+    import stable_baselines3
     from stable_baselines3.common.env_util import make_vec_env
 
-    from sb3_hopper.common.config import ALGOS, load_entry
-
-    if row in ALGOS:
-        entry = load_entry(row, protocol.env_id, overrides=_overrides(row, protocol))
+    entry = _entry(row, protocol)
+    if entry is not None:
         return entry.make_model(entry.make_env(seed=seed), seed=seed, device="cpu")
-    import stable_baselines3
-
     cls = getattr(stable_baselines3, row.upper())
     return cls("MlpPolicy", make_vec_env(protocol.env_id, seed=seed), seed=seed, device="cpu")
 
