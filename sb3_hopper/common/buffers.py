@@ -108,16 +108,17 @@ class PGRolloutBuffer(BaseBuffer):
         action: np.ndarray,
         reward: np.ndarray,
         episode_start: np.ndarray,
-        value: th.Tensor,
         episode_step: np.ndarray,
+        value: th.Tensor | None = None,
     ) -> None:
         """
         :param obs: Observation
         :param action: Action
-        :param reward: Reward (with ``gamma * V(terminal_obs)`` added on time-limit truncation)
+        :param reward: Reward (``gamma * V(terminal_obs)`` is added on time-limit truncation, by the algorithm)
         :param episode_start: Start of episode signal.
-        :param value: estimated value of the current state following the current policy.
         :param episode_step: index of the step in its episode (0 at the first step)
+        :param value: estimated value of the current state following the current policy; None to set the
+            values of the whole rollout at once afterwards (``set_values``)
         """
         if self.pos == self.buffer_size:
             if not self.growable:
@@ -129,10 +130,23 @@ class PGRolloutBuffer(BaseBuffer):
         self.actions[self.pos] = action.reshape((self.n_envs, self.action_dim))
         self.rewards[self.pos] = reward
         self.episode_starts[self.pos] = episode_start
-        self.values[self.pos] = value.cpu().numpy().reshape(self.n_envs)
+        if value is not None:
+            self.values[self.pos] = value.cpu().numpy().reshape(self.n_envs)
         self.episode_steps[self.pos] = episode_step
         self.pos += 1
         self.full = self.pos == self.buffer_size
+
+    def observations_batch(self) -> np.ndarray:
+        """The observations of the rollout so far as one batch, step-major (row ``step * n_envs + env``)."""
+        return self.observations[: self.pos].reshape(self.pos * self.n_envs, *self.obs_shape)
+
+    def set_values(self, values: np.ndarray) -> None:
+        """
+        Set the values of every step of the rollout so far (one critic pass over ``observations_batch()``).
+
+        :param values: ``pos * n_envs`` state values, in the order of ``observations_batch()``
+        """
+        self.values[: self.pos] = values.reshape(self.pos, self.n_envs)
 
     def compute_returns_and_advantage(self, last_values: th.Tensor, dones: np.ndarray) -> None:
         """
@@ -176,8 +190,12 @@ class PGRolloutBuffer(BaseBuffer):
         def flat(array: np.ndarray) -> th.Tensor:
             return th.as_tensor(array[: self.pos].reshape(n, *array.shape[2:]), device=self.device)
 
+        observations = flat(self.observations)
+        if isinstance(self.observation_space, spaces.Box):
+            # What the policy's preprocessing does to a Box observation, done once for the update's many passes
+            observations = observations.float()
         return PGRolloutBufferSamples(
-            observations=flat(self.observations),
+            observations=observations,
             actions=flat(self.actions.astype(np.float32, copy=False)),
             old_values=flat(self.values),
             advantages=flat(self.advantages),

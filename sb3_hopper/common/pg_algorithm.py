@@ -6,7 +6,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
@@ -26,6 +26,13 @@ EPISODE_BUFFER_INITIAL_SIZE = 1024
 
 class NonFiniteLossError(FloatingPointError):
     """A loss became NaN or infinite: training stopped before the parameters were updated with it."""
+
+
+def _listens(callback: BaseCallback) -> bool:
+    """Whether a callback may read ``locals`` (False for the empty callback SB3 builds from ``callback=None``)."""
+    if isinstance(callback, CallbackList):
+        return any(_listens(child) for child in callback.callbacks)
+    return not (isinstance(callback, ConvertCallback) and callback.callback is None)
 
 
 def _check_schedule(name: str, value: float | Schedule) -> None:
@@ -238,19 +245,36 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             self._episode_steps = np.zeros(self.n_envs, dtype=np.int64)
         return total_timesteps, callback
 
-    def _bootstrap_timeouts(self, rewards: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]]) -> None:
-        """Add ``gamma * V(terminal_obs)`` to the rewards of the envs whose episode hit its time limit."""
-        truncated = [
-            idx
+    def _timeouts(self, dones: np.ndarray, infos: list[dict[str, Any]]) -> list[tuple[int, np.ndarray]]:
+        """The envs whose episode hit its time limit at this step, with their terminal observations."""
+        return [
+            (int(idx), infos[idx]["terminal_observation"])
             for idx in np.flatnonzero(dones)
             if infos[idx].get("TimeLimit.truncated", False) and infos[idx].get("terminal_observation") is not None
         ]
-        if not truncated:
-            return
-        terminal_obs = np.stack([infos[idx]["terminal_observation"] for idx in truncated])
+
+    def _rollout_values(
+        self, rollout_buffer: PGRolloutBuffer, timeouts: list[tuple[int, int, np.ndarray]], last_obs: np.ndarray
+    ) -> th.Tensor:
+        """
+        One critic pass over the whole rollout: the value of every step (into the buffer), ``gamma * V(terminal_obs)``
+        added to the reward of every truncated step, and the values of ``last_obs`` (returned, for the cut).
+
+        The critic does not change during a rollout, so these are the values a per-step pass would give
+        (to float rounding: one batched matrix product instead of one per step).
+        """
+        obs_shape = rollout_buffer.obs_shape
+        batches = [rollout_buffer.observations_batch()]
+        batches += [np.asarray(obs).reshape(1, *obs_shape) for _, _, obs in timeouts]
+        batches.append(np.asarray(last_obs).reshape(self.n_envs, *obs_shape))
         with th.no_grad():
-            terminal_values = self.policy.predict_values(self.policy.obs_to_tensor(terminal_obs)[0])  # type: ignore[arg-type]
-        rewards[truncated] += self.gamma * terminal_values.cpu().numpy().reshape(-1)
+            values = self.policy.predict_values(obs_as_tensor(np.concatenate(batches), self.device)).flatten()  # type: ignore[arg-type]
+        values_np = values.cpu().numpy()
+        n_steps = rollout_buffer.pos * self.n_envs
+        rollout_buffer.set_values(values_np[:n_steps])
+        for offset, (step, idx, _) in enumerate(timeouts):
+            rollout_buffer.rewards[step, idx] += self.gamma * values_np[n_steps + offset]
+        return values[-self.n_envs :]
 
     def collect_rollouts(
         self,
@@ -261,6 +285,11 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
     ) -> bool:
         """
         Collect ``n_steps`` steps per env, or ``n_episodes`` complete episodes, and fill the rollout buffer.
+
+        Each step runs the actor only (``policy.rollout_actions``); the critic's values of the whole
+        rollout, of the terminal observations of truncated episodes and of the last observation are
+        computed in one batch at the end (the critic does not change during a rollout).
+        Callbacks are called at every step, as SB3's; their ``locals`` hold no per-step ``values``.
 
         :param env: The training environment
         :param callback: Callback that will be called at each step
@@ -279,50 +308,50 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         rollout_buffer.reset()
         callback.on_rollout_start()
 
-        clip_box = isinstance(self.action_space, spaces.Box)
+        box = isinstance(self.action_space, spaces.Box)
+        low, high = (self.action_space.low, self.action_space.high) if box else (None, None)  # type: ignore[attr-defined]
         reshape_discrete = isinstance(self.action_space, spaces.Discrete)
+        listens = _listens(callback)
+        timeouts: list[tuple[int, int, np.ndarray]] = []  # (step, env, terminal observation) of truncated episodes
         n_steps = 0
         n_episodes = 0
         while True:
-            with th.no_grad():
-                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                actions_tensor, values = self.policy.sample_actions_and_values(obs_tensor)  # type: ignore[arg-type]
-            actions = actions_tensor.cpu().numpy()
+            actions = self.policy.rollout_actions(self._last_obs)  # type: ignore[arg-type]
             # Clip the actions to avoid out of bound error, as we sample from an unbounded Gaussian
-            clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high) if clip_box else actions  # type: ignore[attr-defined]
+            clipped_actions = np.clip(actions, low, high) if low is not None else actions
             new_obs, rewards, dones, infos = env.step(clipped_actions)
             self.num_timesteps += env.num_envs
 
             # Give access to local variables
-            callback.update_locals(locals())
+            if listens:
+                callback.update_locals(locals())
             if not callback.on_step():
                 return False
 
-            self._update_info_buffer(infos, dones)
+            if dones.any():
+                done_envs = np.flatnonzero(dones)
+                # Episode statistics are written at episode ends (SB3's Monitor): only those infos are read
+                self._update_info_buffer([infos[idx] for idx in done_envs], dones[done_envs])
+                n_episodes += len(done_envs)
+                if self.handle_timeout_termination:
+                    timeouts += [(rollout_buffer.pos, idx, obs) for idx, obs in self._timeouts(dones, infos)]
             n_steps += 1
             if reshape_discrete:
                 actions = actions.reshape(-1, 1)
-            if self.handle_timeout_termination and dones.any():
-                self._bootstrap_timeouts(rewards, dones, infos)
 
-            rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts, values, self._episode_steps)  # type: ignore[arg-type]
-            self._episode_steps = np.where(dones, 0, self._episode_steps + 1)
+            rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts, self._episode_steps)  # type: ignore[arg-type]
+            self._episode_steps += 1
+            self._episode_steps[dones] = 0
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
 
             if self.n_episodes is not None:
-                n_episodes += int(dones.sum())
                 if n_episodes >= self.n_episodes:
                     break
             elif n_steps >= self.n_steps:  # type: ignore[operator]
                 break
 
-        if dones.all():
-            # Every episode ended at the last step: the bootstrap value is multiplied by zero
-            last_values = th.zeros(env.num_envs)
-        else:
-            with th.no_grad():
-                last_values = self.policy.predict_values(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+        last_values = self._rollout_values(rollout_buffer, timeouts, new_obs)  # type: ignore[arg-type]
         rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
 
         callback.update_locals(locals())
@@ -384,13 +413,13 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self._optimizer_step(self.policy.optimizer, actor_loss)
 
         # Critic: n_critic_updates full-batch steps of MSE regression on the targets
-        value_losses = th.empty(self.n_critic_updates)
-        for critic_step in range(self.n_critic_updates):
+        value_losses = []
+        for _ in range(self.n_critic_updates):
             values = self.policy.predict_values(data.observations).flatten()
             value_loss = F.mse_loss(values, data.returns)
             self._check_finite("value_loss", value_loss)
             self._optimizer_step(self.critic_optimizer, value_loss)
-            value_losses[critic_step] = value_loss.detach()
+            value_losses.append(value_loss.detach())
 
         self._n_updates += 1
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
@@ -400,7 +429,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             )
         self.logger.record("train/policy_loss", policy_loss.item())
         self.logger.record("train/entropy_loss", entropy_loss.item())
-        self.logger.record("train/value_loss", value_losses.mean().item())
+        self.logger.record("train/value_loss", th.stack(value_losses).mean().item())
         if self.policy.state_dependent_std:
             self.logger.record("train/std", distribution.distribution.stddev.mean().item())  # type: ignore[union-attr]
         elif hasattr(self.policy, "log_std"):
