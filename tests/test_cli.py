@@ -34,6 +34,18 @@ def test_train_on_hopper_writes_every_file_and_evaluate_reads_them(tmp_path, cap
     assert main(["evaluate", str(run_dir / "best_model.zip"), "--episodes", "1"]) == 0
 
 
+def test_train_and_evaluate_on_envpool(tmp_path, capsys):
+    pytest.importorskip("envpool")
+    args = ["train", "gae_reinforce", "--env", "Hopper-v4", "--timesteps", "600", "--eval-freq", "300", "--eval-episodes", "1"]
+    args += ["--final-eval-episodes", "2", "--log-dir", str(tmp_path), "--verbose", "0", "-p", "n_critic_updates=1"]
+    assert main([*args, "--vec-env", "envpool", "--envpool-threads", "1"]) == 0
+    run_dir = tmp_path / "gae_reinforce_Hopper-v4_seed0"
+    assert yaml.safe_load((run_dir / "config.yml").read_text())["vec_env"] == "envpool"
+    assert list(np.load(run_dir / "evaluations.npz")["timesteps"]) == [300, 600]
+    assert main(["evaluate", str(run_dir), "--episodes", "2"]) == 0
+    assert "over 2 episodes" in capsys.readouterr().out
+
+
 @pytest.fixture
 def cartpole_config(tmp_path):
     path = tmp_path / "cartpole.yml"
@@ -65,6 +77,7 @@ def test_ctrl_c_saves_the_model(tmp_path, cartpole_config):
     (["train", "reinforce", "-p", "gamma=2"], "gamma=2 is out of range"),
     (["train", "reinforce", "--n-envs", "2"], "n_envs=2"),
     (["evaluate", "no/such/run"], "no model at"),
+    (["train", "reinforce", "--envpool-threads", "2"], "--envpool-threads 2 needs --vec-env envpool"),
 ])  # fmt: skip
 def test_errors_exit_before_training(argv, message, tmp_path, capsys):
     with pytest.raises(SystemExit) as error:

@@ -124,3 +124,15 @@ def test_an_sb3_row_under_the_same_protocol(tmp_path):
     (result,) = reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
     assert result["row"] == "a2c" and result["evaluations"] == 3
     assert "SB3 A2C (its defaults)" in (tmp_path / "table.md").read_text()
+
+
+def test_reproduce_on_envpool(tmp_path, capsys):
+    pytest.importorskip("envpool")
+    argv = ["reproduce", "--out", str(tmp_path), "--rows", "gae_reinforce", "a2c", "--seeds", "0", "--timesteps", "400"]
+    argv += ["--eval-freq", "200", "--eval-episodes", "1", "--final-episodes", "2", "--workers", "1", "--vec-env", "envpool"]
+    argv += ["-p", "n_critic_updates=1", "n_steps=100"]
+    assert main(argv) == 0
+    assert json.loads((tmp_path / "protocol.json").read_text())["vec_env"] == "envpool"
+    for row in ("gae_reinforce", "a2c"):
+        result = json.loads((tmp_path / "runs" / row / "seed0" / "result.json").read_text())
+        assert result["evaluations"] == 3 and result["timesteps"] >= 400

@@ -24,10 +24,10 @@ import torch as th
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecNormalize
 from torch import nn
 
+from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.one_step_ac import OneStepActorCritic
 from sb3_hopper.reinforce import GAEReinforce, Reinforce
 from sb3_hopper.sac import ReportSAC
@@ -239,6 +239,8 @@ class ZooEntry:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     frame_stack: int | None = None
     raw: dict[str, Any] = field(default_factory=dict)
+    vec_env: str = "dummy"  # the VecEnv backend (sb3_hopper.common.vec_env.VEC_ENVS); not a YAML key
+    num_threads: int | None = None  # EnvPool's stepping threads (vec_env="envpool" only)
 
     @property
     def algo_class(self) -> type[BaseAlgorithm]:
@@ -260,7 +262,8 @@ class ZooEntry:
         self, seed: int | None = None, n_envs: int | None = None, training: bool = True, normalize: bool = True
     ) -> VecEnv:
         """
-        The VecEnv of this entry: wrappers, frame stacking and ``VecNormalize`` as configured.
+        The VecEnv of this entry: wrappers, frame stacking and ``VecNormalize`` as configured, on the
+        entry's ``vec_env`` backend (``"dummy"``, ``"subproc"`` or ``"envpool"``).
 
         :param seed: seed of the first env
         :param n_envs: number of envs (default: the entry's)
@@ -268,7 +271,13 @@ class ZooEntry:
         :param normalize: False to leave out ``VecNormalize`` (to load saved statistics instead)
         """
         env: VecEnv = make_vec_env(
-            self.env_id, n_envs=n_envs or self.n_envs, seed=seed, env_kwargs=self.env_kwargs, wrapper_class=self._wrapper()
+            self.env_id,
+            n_envs=n_envs or self.n_envs,
+            seed=seed,
+            vec_env=self.vec_env,
+            env_kwargs=self.env_kwargs,
+            wrapper_class=self._wrapper(),
+            num_threads=self.num_threads,
         )
         if self.frame_stack:
             env = VecFrameStack(env, self.frame_stack)

@@ -58,6 +58,7 @@ class Protocol:
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
     rows: tuple[str, ...] = tuple(row.name for row in REPORT_ROWS)
     extra: dict[str, Any] = field(default_factory=dict)  # entry overrides for every row (e.g. buffer_size)
+    vec_env: str = "dummy"  # the VecEnv backend of every run, training and evaluation (sb3_hopper.common.vec_env)
 
 
 # A few minutes here, every file produced
@@ -81,29 +82,32 @@ def _entry(row: str, protocol: Protocol) -> Any:
     """The config entry of one of our rows, with the protocol's overrides; None for an SB3 row."""
     from sb3_hopper.common.config import ALGOS, load_entry
 
-    return load_entry(row, protocol.env_id, overrides=_overrides(row, protocol)) if row in ALGOS else None
+    if row not in ALGOS:
+        return None
+    return replace(load_entry(row, protocol.env_id, overrides=_overrides(row, protocol)), vec_env=protocol.vec_env)
 
 
 def _eval_env(row: str, protocol: Protocol, seed: int) -> Any:
     """An evaluation env of a row (frozen normalisation when the entry normalizes)."""
-    from stable_baselines3.common.env_util import make_vec_env
+    from sb3_hopper.common.vec_env import make_vec_env
 
     entry = _entry(row, protocol)
     if entry is None:
-        return make_vec_env(protocol.env_id, seed=seed)
+        return make_vec_env(protocol.env_id, seed=seed, vec_env=protocol.vec_env)
     return entry.make_env(seed=seed, n_envs=1, training=False)
 
 
 def _make_model(row: str, protocol: Protocol, seed: int) -> Any:
     """The model of a row on its training env: our config entry, or an SB3 class with its defaults."""
     import stable_baselines3
-    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_hopper.common.vec_env import make_vec_env
 
     entry = _entry(row, protocol)
     if entry is not None:
         return entry.make_model(entry.make_env(seed=seed), seed=seed, device="cpu")
     cls = getattr(stable_baselines3, row.upper())
-    return cls("MlpPolicy", make_vec_env(protocol.env_id, seed=seed), seed=seed, device="cpu")
+    return cls("MlpPolicy", make_vec_env(protocol.env_id, seed=seed, vec_env=protocol.vec_env), seed=seed, device="cpu")
 
 
 # Timesteps trained by the runs of this process tree, shown by the parent's progress bar (set in each worker)
