@@ -26,6 +26,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_hopper.callbacks import AUCEvalCallback
 from sb3_hopper.common.config import ALGOS, ConfigError, ZooEntry, check_algo, constructor_parameters, load_entry
 from sb3_hopper.common.vec_env import VEC_ENVS
+from sb3_hopper.sac import BACKENDS
 
 # log_interval of learn(): on-policy algorithms count updates (episodes, or steps online), SAC episodes
 LOG_INTERVAL = {"one_step_ac_online": 5000, "sac_auto": 10, "sac_fixed": 10}
@@ -94,6 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--vec-env", choices=VEC_ENVS, default="dummy", help="VecEnv backend (default: dummy; envpool: its extra)"
     )
     train.add_argument("--envpool-threads", type=_positive_int, default=None, help="EnvPool's threads (default: EnvPool's)")
+    train.add_argument(
+        "--sac-backend", choices=tuple(BACKENDS), default="sb3", help="engine of the SAC entries (default: sb3)"
+    )
     train.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
     train.add_argument("--verbose", type=int, default=1, help="SB3 verbosity (default: 1)")
 
@@ -116,6 +120,9 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--final-episodes", type=_positive_int, default=None, help="episodes for the best weights (50)")
     reproduce.add_argument("--workers", type=_positive_int, default=None, help="parallel runs (default: the CPU count)")
     reproduce.add_argument("--vec-env", choices=VEC_ENVS, default=None, help="VecEnv backend (default: dummy)")
+    reproduce.add_argument(
+        "--sac-backend", choices=tuple(BACKENDS), default=None, help="engine of the SAC rows (default: sb3)"
+    )
     reproduce.add_argument("--quick", action="store_true", help="tiny budgets, 2 seeds: every file in a few minutes")
     reproduce.add_argument("--dry-run", action="store_true", help="print the plan and a time estimate, train nothing")
     reproduce.add_argument(
@@ -174,7 +181,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     entry = load_entry(args.algo, args.env, args.config, overrides)
     if args.envpool_threads is not None and args.vec_env != "envpool":
         raise ConfigError(f"--envpool-threads {args.envpool_threads} needs --vec-env envpool (got --vec-env {args.vec_env})")
-    entry = dataclasses.replace(entry, vec_env=args.vec_env, num_threads=args.envpool_threads)
+    entry = dataclasses.replace(entry, vec_env=args.vec_env, num_threads=args.envpool_threads, sac_backend=args.sac_backend)
     n_timesteps = args.timesteps or entry.n_timesteps
     if args.threads is not None:
         th.set_num_threads(args.threads)
@@ -190,6 +197,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     config_file = str(args.config) if args.config is not None else None
     config = {"algo": args.algo, "env": args.env, "seed": args.seed, "n_timesteps": n_timesteps, "config": config_file}
     config["vec_env"] = args.vec_env
+    config["sac_backend"] = args.sac_backend
     config["hyperparams"] = {**entry.raw, "n_timesteps": n_timesteps}
     # Every constructor argument as the model holds it, defaults included (for the record; not read back)
     config["resolved"] = {
@@ -261,7 +269,7 @@ def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, Path]:
     config = yaml.safe_load(config_file.read_text())
     hyperparams = {key: value for key, value in config["hyperparams"].items() if key != "n_timesteps"}
     entry = load_entry(config["algo"], config["env"], config["config"], hyperparams)
-    entry = dataclasses.replace(entry, vec_env=config.get("vec_env", "dummy"))
+    entry = dataclasses.replace(entry, vec_env=config.get("vec_env", "dummy"), sac_backend=config.get("sac_backend", "sb3"))
     return entry.algo_class.load(model_path, device=device), entry, run_dir
 
 
@@ -305,7 +313,7 @@ def _protocol(args: argparse.Namespace) -> Any:
         "seeds": tuple(args.seeds) if args.seeds else protocol.seeds,
         "extra": dict(args.hyperparams),
     }
-    for key in ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "vec_env"):
+    for key in ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "vec_env", "sac_backend"):
         if getattr(args, key) is not None:
             changes[key] = getattr(args, key)
     return replace(protocol, **changes)

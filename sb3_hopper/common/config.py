@@ -30,7 +30,7 @@ from torch import nn
 from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.one_step_ac import OneStepActorCritic
 from sb3_hopper.reinforce import GAEReinforce, Reinforce
-from sb3_hopper.sac import ReportSAC
+from sb3_hopper.sac import ReportSAC, sac_class
 
 # Algorithm name (config file name, CLI name, rl_zoo3 name) -> class. The variants of one class
 # (online one-step actor-critic, fixed-alpha SAC) differ by their config entries.
@@ -241,10 +241,13 @@ class ZooEntry:
     raw: dict[str, Any] = field(default_factory=dict)
     vec_env: str = "dummy"  # the VecEnv backend (sb3_hopper.common.vec_env.VEC_ENVS); not a YAML key
     num_threads: int | None = None  # EnvPool's stepping threads (vec_env="envpool" only)
+    sac_backend: str = "sb3"  # the engine of the SAC entries: "sb3" (ReportSAC) or "sbx" (ReportSBXSAC); not a YAML key
 
     @property
     def algo_class(self) -> type[BaseAlgorithm]:
-        """The class that trains this entry."""
+        """The class that trains this entry (a SAC entry: ``ReportSAC``, or ``ReportSBXSAC`` with ``sac_backend="sbx"``)."""
+        if ALGOS[self.algo] is ReportSAC:
+            return sac_class(self.sac_backend)
         return ALGOS[self.algo]
 
     def _wrapper(self) -> Callable[[gym.Env], gym.Env] | None:

@@ -59,6 +59,7 @@ class Protocol:
     rows: tuple[str, ...] = tuple(row.name for row in REPORT_ROWS)
     extra: dict[str, Any] = field(default_factory=dict)  # entry overrides for every row (e.g. buffer_size)
     vec_env: str = "dummy"  # the VecEnv backend of every run, training and evaluation (sb3_hopper.common.vec_env)
+    sac_backend: str = "sb3"  # the engine of the SAC rows: "sb3" (ReportSAC) or "sbx" (ReportSBXSAC)
 
 
 # A few minutes here, every file produced
@@ -84,7 +85,8 @@ def _entry(row: str, protocol: Protocol) -> Any:
 
     if row not in ALGOS:
         return None
-    return replace(load_entry(row, protocol.env_id, overrides=_overrides(row, protocol)), vec_env=protocol.vec_env)
+    entry = load_entry(row, protocol.env_id, overrides=_overrides(row, protocol))
+    return replace(entry, vec_env=protocol.vec_env, sac_backend=protocol.sac_backend)
 
 
 def _eval_env(row: str, protocol: Protocol, seed: int) -> Any:

@@ -1,16 +1,11 @@
-from typing import Any
-
-import numpy as np
 from stable_baselines3 import SAC
-from stable_baselines3.common.noise import ActionNoise
-from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.sac.policies import SACPolicy
 
-# The report's fixed entropy temperature
-FIXED_ALPHA = 0.3
+from sb3_hopper.sac.preset import FIXED_ALPHA, ReportPreset
+
+__all__ = ["FIXED_ALPHA", "ReportSAC"]
 
 
-class ReportSAC(SAC):
+class ReportSAC(ReportPreset, SAC):
     """
     SB3's Soft Actor-Critic with the report's settings as defaults: replay 1e6, gamma 0.99,
     tau 0.005 (polyak 0.995), batch 512, learning rate 3e-4, 256x256 actor and critics,
@@ -49,58 +44,6 @@ class ReportSAC(SAC):
     :param kwargs: every other argument of SB3's ``SAC``, passed on unchanged
     """
 
-    def __init__(
-        self,
-        policy: str | type[SACPolicy],
-        env: GymEnv | str,
-        learning_rate: float | Schedule = 3e-4,
-        buffer_size: int = 1_000_000,
-        start_steps: int = 1000,
-        learning_starts: int = 500,
-        batch_size: int = 512,
-        tau: float = 0.005,
-        gamma: float = 0.99,
-        train_freq: int | tuple[int, str] = 50,
-        gradient_steps: int = 50,
-        ent_coef: str | float = "auto",
-        target_entropy: str | float = "auto",
-        policy_kwargs: dict[str, Any] | None = None,
-        _init_setup_model: bool = True,
-        **kwargs: Any,
-    ):
-        if not (isinstance(start_steps, (int, np.integer)) and not isinstance(start_steps, bool) and start_steps >= 0):
-            raise ValueError(f"start_steps={start_steps!r} is invalid: expected an integer >= 0")
-        if not (isinstance(learning_starts, (int, np.integer)) and learning_starts >= 0):
-            raise ValueError(f"learning_starts={learning_starts!r} is invalid: expected an integer >= 0")
-        if isinstance(ent_coef, str) and not ent_coef.startswith("auto"):
-            raise ValueError(f"ent_coef={ent_coef!r} is invalid: expected 'auto', 'auto_<initial value>' or a positive float")
-        if not isinstance(ent_coef, str) and not ent_coef > 0:
-            raise ValueError(f"ent_coef={ent_coef!r} is invalid: expected 'auto', 'auto_<initial value>' or a positive float")
-        self.start_steps = int(start_steps)
-        policy_kwargs = {"net_arch": [256, 256], **(policy_kwargs or {})}
-        super().__init__(
-            policy,
-            env,
-            learning_rate=learning_rate,
-            buffer_size=buffer_size,
-            learning_starts=int(learning_starts),
-            batch_size=batch_size,
-            tau=tau,
-            gamma=gamma,
-            train_freq=train_freq,
-            gradient_steps=gradient_steps,
-            ent_coef=ent_coef,
-            target_entropy=target_entropy,
-            policy_kwargs=policy_kwargs,
-            _init_setup_model=_init_setup_model,
-            **kwargs,
-        )
+    # The arguments and the start-steps split are ReportPreset's, shared with the SBX engine's class
 
-    def _sample_action(
-        self,
-        learning_starts: int,
-        action_noise: ActionNoise | None = None,
-        n_envs: int = 1,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        # SB3 passes learning_starts as the end of the random-action phase: use start_steps instead
-        return super()._sample_action(self.start_steps, action_noise, n_envs)
+    BACKEND = "sb3"
