@@ -120,9 +120,11 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--final-episodes", type=_positive_int, default=None, help="episodes for the best weights (50)")
     reproduce.add_argument("--workers", type=_positive_int, default=None, help="parallel runs (default: the CPU count)")
     reproduce.add_argument("--vec-env", choices=VEC_ENVS, default=None, help="VecEnv backend (default: dummy)")
-    reproduce.add_argument(
-        "--sac-backend", choices=tuple(BACKENDS), default=None, help="engine of the SAC rows (default: sb3)"
-    )
+    reproduce.add_argument("--sac-backend", choices=tuple(BACKENDS), default=None, help="SAC engine (default: sb3)")
+    reproduce.add_argument("--backend", choices=("local", "ray"), default="local", help="where runs go (default: local)")
+    reproduce.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray instance)")
+    reproduce.add_argument("--sac-gpus", type=float, default=0.0, help="GPUs per SAC task on Ray (default: 0)")
+    reproduce.add_argument("--max-retries", type=int, default=2, help="retries of a failed Ray task (default: 2)")
     reproduce.add_argument("--quick", action="store_true", help="tiny budgets, 2 seeds: every file in a few minutes")
     reproduce.add_argument("--dry-run", action="store_true", help="print the plan and a time estimate, train nothing")
     reproduce.add_argument(
@@ -337,6 +339,19 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
         print(write_plot(args.out))
     elif args.dry_run:
         dry_run(_protocol(args), args.out, args.workers)
+    elif args.backend == "ray":
+        from sb3_hopper.experiments.ray_backend import reproduce_ray
+
+        try:
+            results = reproduce_ray(
+                _protocol(args), args.out, args.address, args.workers, sac_gpus=args.sac_gpus, max_retries=args.max_retries
+            )
+        except ImportError as error:
+            print(error, file=sys.stderr)
+            return 2
+        if any("error" in result for result in results):
+            return 1
+        print((args.out / "table.md").read_text())
     else:
         results = reproduce(_protocol(args), args.out, args.workers)
         if any("error" in result for result in results):

@@ -60,6 +60,7 @@ class Protocol:
     extra: dict[str, Any] = field(default_factory=dict)  # entry overrides for every row (e.g. buffer_size)
     vec_env: str = "dummy"  # the VecEnv backend of every run, training and evaluation (sb3_hopper.common.vec_env)
     sac_backend: str = "sb3"  # the engine of the SAC rows: "sb3" (ReportSAC) or "sbx" (ReportSBXSAC)
+    device: str = "cpu"  # the torch device of the models (the Ray backend gives "cuda" to SAC tasks it gives a GPU)
 
 
 # A few minutes here, every file produced
@@ -107,9 +108,10 @@ def _make_model(row: str, protocol: Protocol, seed: int) -> Any:
 
     entry = _entry(row, protocol)
     if entry is not None:
-        return entry.make_model(entry.make_env(seed=seed), seed=seed, device="cpu")
+        return entry.make_model(entry.make_env(seed=seed), seed=seed, device=protocol.device)
     cls = getattr(stable_baselines3, row.upper())
-    return cls("MlpPolicy", make_vec_env(protocol.env_id, seed=seed, vec_env=protocol.vec_env), seed=seed, device="cpu")
+    env = make_vec_env(protocol.env_id, seed=seed, vec_env=protocol.vec_env)
+    return cls("MlpPolicy", env, seed=seed, device=protocol.device)
 
 
 # Timesteps trained by the runs of this process tree, shown by the parent's progress bar (set in each worker)
@@ -247,13 +249,8 @@ def reproduce(
 
     :return: the results of the runs (finished earlier ones included); failures have an ``error`` key
     """
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "protocol.json").write_text(json.dumps(asdict(protocol), indent=2) + "\n")
-    todo = plan(protocol, out)
-    done = [(row, seed) for row in protocol.rows for seed in protocol.seeds if (row, seed) not in todo]
-    echo(f"{len(done)} runs already there, {len(todo)} to run on {workers or os.cpu_count()} workers")
-    results = [json.loads((run_dir(out, row, seed) / "result.json").read_text()) for row, seed in done]
-    failures = []
+    todo, results = start(protocol, out)
+    echo(f"{len(results)} runs already there, {len(todo)} to run on {workers or os.cpu_count()} workers")
     import multiprocessing
 
     from tqdm.auto import tqdm
@@ -288,11 +285,24 @@ def reproduce(
                     future.cancel()
                 raise
     bar.close()
-    for result in results:
-        if "error" in result:
-            failures.append(result)
-            echo(f"run {result['row']} seed {result['seed']} failed:\n{result['error']}")
-    if any("error" not in result for result in results):
+    return finish(out, results, echo)
+
+
+def start(protocol: Protocol, out: Path) -> tuple[list[tuple[str, int]], list[dict[str, Any]]]:
+    """Write ``protocol.json`` into ``out``; return the runs still to do and the results of those already there."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "protocol.json").write_text(json.dumps(asdict(protocol), indent=2) + "\n")
+    todo = plan(protocol, out)
+    done = [(row, seed) for row in protocol.rows for seed in protocol.seeds if (row, seed) not in todo]
+    return todo, [json.loads((run_dir(out, row, seed) / "result.json").read_text()) for row, seed in done]
+
+
+def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None] = print) -> list[dict[str, Any]]:
+    """Report the failed runs, write the table and figure of the finished ones; return ``results``."""
+    failures = [result for result in results if "error" in result]
+    for result in failures:
+        echo(f"run {result['row']} seed {result['seed']} failed:\n{result['error']}")
+    if len(failures) < len(results):
         from sb3_hopper.experiments.report import write_plot, write_table
 
         write_table(out)
