@@ -1,10 +1,9 @@
 """EnvPoolVecEnv: the same environment as gymnasium's, with SB3's VecEnv conventions."""
 
-import builtins
-
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import hide_module
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -86,14 +85,7 @@ def test_bad_arguments_name_the_parameter():
 
 
 def test_without_envpool_the_switch_says_how_to_install_it(monkeypatch):
-    real_import = builtins.__import__
-
-    def no_envpool(name, *args, **kwargs):
-        if name == "envpool":
-            raise ImportError("No module named 'envpool'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_envpool)
+    hide_module(monkeypatch, "envpool")
     with pytest.raises(ImportError, match="sb3-hopper\\[envpool\\]") as error:
         make_vec_env("Hopper-v4", vec_env="envpool")
     assert ENVPOOL_INSTALL in str(error.value)

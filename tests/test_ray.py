@@ -1,6 +1,5 @@
 """reproduce on Ray: the local backend's files from a local instance; failed tasks retried; a resume runs what is missing."""
 
-import builtins
 import json
 import os
 import shutil
@@ -8,6 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from helpers import hide_module
 
 pytest.importorskip("matplotlib")
 pytest.importorskip("scipy")
@@ -133,13 +133,6 @@ def test_cli_on_ray(tmp_path, capsys):
 
 
 def test_without_ray_a_clear_message(monkeypatch, tmp_path, capsys):
-    real_import = builtins.__import__
-
-    def no_ray(name, *args, **kwargs):
-        if name == "ray":
-            raise ImportError("No module named 'ray'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_ray)
+    hide_module(monkeypatch, "ray")
     assert main(["reproduce", "--backend", "ray", "--out", str(tmp_path), "--rows", "reinforce", "--seeds", "0"]) == 2
     assert RAY_INSTALL in capsys.readouterr().err

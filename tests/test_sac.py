@@ -3,23 +3,12 @@
 import numpy as np
 import pytest
 import torch as th
+from helpers import counting_random_actions
 from stable_baselines3 import SAC
 
 from sb3_hopper import FIXED_ALPHA, ReportSAC
 
 SMALL = dict(batch_size=64, policy_kwargs=dict(net_arch=[32, 32]), seed=0)
-
-
-def counting_random_actions(model):
-    calls = []
-    original = model.action_space.sample
-
-    def sample(*args, **kwargs):
-        calls.append(1)
-        return original(*args, **kwargs)
-
-    model.action_space.sample = sample
-    return calls
 
 
 def test_report_defaults():
