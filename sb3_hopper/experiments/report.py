@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_hopper.experiments.reproduce import ROWS
+from sb3_hopper.experiments.reproduce import LABELS
 
 RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
                   "best_eval_mean", "auc", "auc_normalized", "evaluations", "train_seconds")  # fmt: skip
@@ -16,7 +16,7 @@ RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance
 def load_runs(out: Path) -> list[dict[str, Any]]:
     """Every finished run of a results folder (a run's folder appears only once it is complete)."""
     runs = [json.loads(path.read_text()) for path in sorted((out / "runs").glob("*/seed*/result.json"))]
-    order = list(ROWS)
+    order = list(LABELS)
     return sorted(runs, key=lambda run: (order.index(run["row"]) if run["row"] in order else len(order), run["seed"]))
 
 
@@ -65,7 +65,7 @@ def write_table(out: Path) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, row_runs in by_row.items():
-        row = ROWS.get(name)
+        row = LABELS.get(name)
         performance = [run["performance"] for run in row_runs]
         normalized = [run["auc_normalized"] for run in row_runs]
         auc = [run["auc"] / 1e3 for run in row_runs]
@@ -96,7 +96,7 @@ def write_plot(out: Path) -> Path:
         grid = curves[0][0]
         values = np.stack([np.interp(grid, t, y) for t, y in curves])
         mean, std = values.mean(axis=0), values.std(axis=0)
-        label = ROWS[name].label if name in ROWS else name
+        label = LABELS[name].label if name in LABELS else name
         (line,) = axes.plot(grid, mean, label=f"{label} ({len(curves)} seeds)")
         axes.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
     env = runs[0]["env"] if runs else ""

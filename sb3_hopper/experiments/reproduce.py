@@ -42,8 +42,13 @@ REPORT_ROWS = (
     Row("sac_auto", "SAC, auto-tuned alpha", (3685, 23, 79, 26)),
     Row("sac_fixed", "SAC, fixed alpha", (4001, 38, 80, 41)),
 )
+# The SAC rows on the SBX engine (Protocol.sac_backend="sbx"): their results go under these names
+SBX_ROWS = tuple(
+    Row(f"{row.name}_sbx", f"{row.label} (SBX engine)", row.report) for row in REPORT_ROWS if row.name.startswith("sac")
+)
 EXTRA_ROWS = (Row("a2c", "SB3 A2C (its defaults)"), Row("ppo", "SB3 PPO (its defaults)"), Row("td3", "SB3 TD3 (its defaults)"))
-ROWS = {row.name: row for row in REPORT_ROWS + EXTRA_ROWS}
+ROWS = {row.name: row for row in REPORT_ROWS + EXTRA_ROWS}  # the rows one can run
+LABELS = {row.name: row for row in REPORT_ROWS + EXTRA_ROWS + SBX_ROWS}  # the rows a results folder can hold
 
 
 @dataclass(frozen=True)
@@ -70,6 +75,11 @@ QUICK = Protocol(timesteps=2000, eval_freq=1000, eval_episodes=2, final_episodes
 def run_dir(out: Path, row: str, seed: int) -> Path:
     """The folder of a finished run."""
     return out / "runs" / row / f"seed{seed}"
+
+
+def result_row(row: str, protocol: Protocol) -> str:
+    """The name a row's results go under: a SAC row on the SBX engine gets ``_sbx`` (both engines fit in one folder)."""
+    return f"{row}_sbx" if row.startswith("sac") and protocol.sac_backend == "sbx" else row
 
 
 def _overrides(row: str, protocol: Protocol) -> dict[str, Any] | None:
@@ -151,7 +161,7 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
 
     from sb3_hopper.callbacks import AUCEvalCallback
 
-    final = run_dir(out, row, seed)
+    final = run_dir(out, result_row(row, protocol), seed)
     if (final / "result.json").is_file():
         return json.loads((final / "result.json").read_text())
     th.set_num_threads(1)
@@ -183,7 +193,7 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     returns, _ = evaluate_policy(best, final_env, n_eval_episodes=protocol.final_episodes, return_episode_rewards=True)
     auc, auc_normalized = evaluation.auc
     result = {
-        "row": row,
+        "row": result_row(row, protocol),
         "seed": seed,
         "env": protocol.env_id,
         "timesteps": int(model.num_timesteps),
@@ -215,7 +225,7 @@ def plan(protocol: Protocol, out: Path) -> list[tuple[str, int]]:
         (row, seed)
         for row in protocol.rows
         for seed in protocol.seeds
-        if not (run_dir(out, row, seed) / "result.json").is_file()
+        if not (run_dir(out, result_row(row, protocol), seed) / "result.json").is_file()
     ]
 
 
@@ -294,7 +304,9 @@ def start(protocol: Protocol, out: Path) -> tuple[list[tuple[str, int]], list[di
     (out / "protocol.json").write_text(json.dumps(asdict(protocol), indent=2) + "\n")
     todo = plan(protocol, out)
     done = [(row, seed) for row in protocol.rows for seed in protocol.seeds if (row, seed) not in todo]
-    return todo, [json.loads((run_dir(out, row, seed) / "result.json").read_text()) for row, seed in done]
+    return todo, [
+        json.loads((run_dir(out, result_row(row, protocol), seed) / "result.json").read_text()) for row, seed in done
+    ]
 
 
 def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None] = print) -> list[dict[str, Any]]:

@@ -1,0 +1,125 @@
+"""The report's SAC on the SBX engine: the same preset and switch, save/load with the engine recorded, parity."""
+
+import json
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import counting_random_actions, hide_module
+from stable_baselines3.common.evaluation import evaluate_policy
+
+from sb3_hopper import FIXED_ALPHA, ReportSAC
+from sb3_hopper.callbacks import AUCEvalCallback
+from sb3_hopper.cli import main
+from sb3_hopper.sac import JAX_INSTALL, sac_class, saved_backend
+
+pytest.importorskip("sbx")
+
+from sb3_hopper.sac.sbx_sac import ReportSBXSAC
+
+SMALL = dict(batch_size=64, policy_kwargs=dict(net_arch=[32, 32]), seed=0)
+
+
+def test_the_switch():
+    assert sac_class() is ReportSAC and sac_class("sb3") is ReportSAC and sac_class("sbx") is ReportSBXSAC
+    with pytest.raises(ValueError, match=r"backend='tf' is invalid: accepted values are \('sb3', 'sbx'\)"):
+        sac_class("tf")
+
+
+def test_same_preset_on_both_engines():
+    ours, theirs = ReportSAC("MlpPolicy", "Pendulum-v1"), ReportSBXSAC("MlpPolicy", "Pendulum-v1")
+    for name in ("buffer_size", "batch_size", "tau", "gamma", "start_steps", "learning_starts", "gradient_steps"):
+        assert getattr(ours, name) == getattr(theirs, name), name
+    assert ours.train_freq == theirs.train_freq and theirs.policy.net_arch_pi == theirs.policy.net_arch_qf == [256, 256]
+    assert theirs.lr_schedule(1.0) == 3e-4 and theirs.ent_coef_init == "auto"
+    assert (ours.backend, theirs.backend) == ("sb3", "sbx")
+    with pytest.raises(ValueError, match="start_steps=-1 is invalid"):
+        ReportSBXSAC("MlpPolicy", "Pendulum-v1", start_steps=-1)
+
+
+def test_random_actions_and_first_update_are_separate():
+    model = ReportSBXSAC("MlpPolicy", "Pendulum-v1", start_steps=300, learning_starts=100, **SMALL)
+    random_actions = counting_random_actions(model)
+    model.learn(100)
+    assert model._n_updates == 0 and len(random_actions) == 100
+    model.learn(400, reset_num_timesteps=False)
+    assert len(random_actions) == 300  # random actions until start_steps, updates from learning_starts
+    assert model._n_updates == 50 * 8  # after steps 150, 200, ..., 500
+
+
+def test_save_load_predict_and_the_wrong_class(tmp_path):
+    model = ReportSBXSAC("MlpPolicy", "Pendulum-v1", ent_coef=FIXED_ALPHA, start_steps=100, learning_starts=100, **SMALL)
+    model.learn(300)
+    model.save(tmp_path / "sbx")
+    obs = np.random.default_rng(0).normal(size=(5, 3)).astype(np.float32)
+    loaded = ReportSBXSAC.load(tmp_path / "sbx")
+    np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+    assert (loaded.backend, loaded.start_steps, saved_backend(tmp_path / "sbx.zip")) == ("sbx", 100, "sbx")
+    with pytest.raises(ValueError, match=r"trained by the 'sbx' engine, not 'sb3': load it with .*ReportSBXSAC\.load"):
+        ReportSAC.load(tmp_path / "sbx.zip")
+
+    ReportSAC("MlpPolicy", "Pendulum-v1", **SMALL).save(tmp_path / "sb3")
+    assert saved_backend(tmp_path / "sb3") == "sb3"
+    with pytest.raises(ValueError, match=r"trained by the 'sb3' engine, not 'sbx': load it with sb3_hopper\.ReportSAC\.load"):
+        ReportSBXSAC.load(tmp_path / "sb3.zip")
+
+
+def test_auc_callback_and_evaluation(tmp_path):
+    model = ReportSBXSAC("MlpPolicy", "Pendulum-v1", start_steps=100, learning_starts=100, **SMALL)
+    callback = AUCEvalCallback(
+        model.env, eval_freq=200, n_eval_episodes=1, best_model_save_path=str(tmp_path), log_path=str(tmp_path), verbose=0
+    )
+    model.learn(400, callback=callback)
+    assert list(callback.timesteps) == [200, 400] and callback.auc[0] != 0
+    best = ReportSBXSAC.load(tmp_path / "best_model.zip")
+    returns, _ = evaluate_policy(best, model.env, n_eval_episodes=1, return_episode_rewards=True)
+    assert len(returns) == 1
+
+
+def test_without_sbx_the_switch_says_how_to_install_it(monkeypatch):
+    monkeypatch.delitem(sys.modules, "sb3_hopper.sac.sbx_sac")  # imported again, without sbx
+    hide_module(monkeypatch, "sbx")
+    with pytest.raises(ImportError, match="sb3-hopper\\[jax\\]") as error:
+        sac_class("sbx")
+    assert JAX_INSTALL in str(error.value)
+
+
+def test_cli_train_and_evaluate_on_sbx(tmp_path, capsys):
+    args = ["train", "sac_auto", "--sac-backend", "sbx", "--timesteps", "300", "--eval-freq", "150", "--eval-episodes", "1"]
+    args += ["--final-eval-episodes", "1", "--log-dir", str(tmp_path), "--verbose", "0"]
+    args += ["-p", "start_steps=100", "learning_starts=100", "batch_size=32", "gradient_steps=5", "buffer_size=1000"]
+    assert main(args) == 0
+    run_dir = tmp_path / "sac_auto_Hopper-v4_seed0"
+    assert json.loads((run_dir / "result.json").read_text())["timesteps"] == 300
+    assert ReportSBXSAC.load(run_dir / "model.zip").backend == "sbx"
+    assert main(["evaluate", str(run_dir), "--episodes", "1"]) == 0
+
+
+# Same budget and threshold for both engines: an untrained policy scores about -1200 on Pendulum
+PARITY = dict(start_steps=1000, learning_starts=500, batch_size=128, train_freq=20, gradient_steps=20, seed=0)
+
+
+@pytest.mark.parametrize("cls", [ReportSAC, ReportSBXSAC], ids=["sb3", "sbx"])
+def test_both_engines_learn_pendulum_in_the_same_budget(cls):
+    model = cls("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[64, 64]), **PARITY)
+    untrained, _ = evaluate_policy(model, model.env, n_eval_episodes=5)
+    model.learn(8000)
+    trained, _ = evaluate_policy(model, model.env, n_eval_episodes=10)
+    print(f"{cls.__name__}: untrained {untrained:.0f}, trained {trained:.0f}")
+    assert untrained < -700 and trained > -400
+
+
+def test_reproduce_keeps_both_engines_apart_in_one_folder(tmp_path):
+    from sb3_hopper.experiments.reproduce import Protocol, reproduce
+
+    small = {"buffer_size": 2000, "start_steps": 100, "learning_starts": 100, "batch_size": 32, "gradient_steps": 5}
+    protocol = Protocol(
+        timesteps=300, eval_freq=150, eval_episodes=1, final_episodes=1, seeds=(0,), rows=("sac_auto",), extra=small
+    )
+    for backend in ("sb3", "sbx"):
+        reproduce(replace(protocol, sac_backend=backend), tmp_path, workers=1, echo=lambda _: None)
+    assert sorted(path.name for path in (tmp_path / "runs").iterdir()) == ["sac_auto", "sac_auto_sbx"]
+    assert ReportSBXSAC.load(tmp_path / "runs" / "sac_auto_sbx" / "seed0" / "best_model.zip").backend == "sbx"
+    table = (tmp_path / "table.md").read_text()
+    assert "| SAC, auto-tuned alpha | 1 |" in table and "| SAC, auto-tuned alpha (SBX engine) | 1 |" in table
