@@ -11,7 +11,7 @@ Models start untrained, so episode-mode figures are those of the first episodes 
 many updates per step).
 
     python bench/throughput.py                 # writes bench/results/throughput.{json,md}
-    python bench/throughput.py --steps 2048 --sac-steps 100 --repeats 1 --out /tmp/quick   # a quick look
+    python bench/throughput.py --steps 2048 --sac-steps 100 --repeats 1 --out quick-look   # a quick look
 """
 
 import argparse
