@@ -109,7 +109,6 @@ class PGRolloutBuffer(BaseBuffer):
         reward: np.ndarray,
         episode_start: np.ndarray,
         episode_step: np.ndarray,
-        value: th.Tensor | None = None,
     ) -> None:
         """
         :param obs: Observation
@@ -117,8 +116,8 @@ class PGRolloutBuffer(BaseBuffer):
         :param reward: Reward (``gamma * V(terminal_obs)`` is added on time-limit truncation, by the algorithm)
         :param episode_start: Start of episode signal.
         :param episode_step: index of the step in its episode (0 at the first step)
-        :param value: estimated value of the current state following the current policy; None to set the
-            values of the whole rollout at once afterwards (``set_values``)
+
+        The values of the rollout's steps are set at once afterwards (``set_values``).
         """
         if self.pos == self.buffer_size:
             if not self.growable:
@@ -130,8 +129,6 @@ class PGRolloutBuffer(BaseBuffer):
         self.actions[self.pos] = action.reshape((self.n_envs, self.action_dim))
         self.rewards[self.pos] = reward
         self.episode_starts[self.pos] = episode_start
-        if value is not None:
-            self.values[self.pos] = value.cpu().numpy().reshape(self.n_envs)
         self.episode_steps[self.pos] = episode_step
         self.pos += 1
         self.full = self.pos == self.buffer_size
