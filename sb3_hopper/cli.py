@@ -29,7 +29,7 @@ from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.sac import BACKENDS
 
 # log_interval of learn(): on-policy algorithms count updates (episodes, or steps online), SAC episodes
-LOG_INTERVAL = {"one_step_ac_online": 5000, "sac_auto": 10, "sac_fixed": 10}
+LOG_INTERVAL = {"one_step_ac_online": 5000, "one_step_ac_online_tuned": 5000, "sac_auto": 10, "sac_fixed": 10}
 DEFAULT_LOG_INTERVAL = 100
 RUN_FILES = ("model.zip", "best_model.zip", "evaluations.npz", "evaluations.csv", "config.yml", "progress.csv", "result.json")
 

@@ -16,7 +16,7 @@ from typing import Any
 
 from torch import nn
 
-from sb3_hopper.common.config import ALGOS, SCHEDULE_KEYS, LinearSchedule, config_path
+from sb3_hopper.common.config import ALGOS, SCHEDULE_KEYS, TUNED_ALGOS, LinearSchedule, config_path
 
 INSTALL_HINT = 'rl_zoo3 is not installed: pip install "sb3-hopper[zoo]"'
 
@@ -70,6 +70,7 @@ def register() -> None:
         "sac_auto": hyperparams_opt.sample_sac_params,
         "sac_fixed": hyperparams_opt.sample_sac_params,
     }
+    samplers.update({name: samplers[name.removesuffix("_tuned")] for name in TUNED_ALGOS})
     hyperparams_opt.HYPERPARAMS_SAMPLER.update(samplers)
     for name in samplers:
         converter = hyperparams_opt.convert_offpolicy_params if name.startswith("sac") else convert_pg_params

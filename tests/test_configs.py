@@ -8,15 +8,38 @@ import yaml
 from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
 from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC
-from sb3_hopper.common.config import ALGOS, ConfigError, LinearSchedule, config_dir, load_entry, parse_kwargs
+from sb3_hopper.common.config import (
+    ALGOS,
+    REPORT_ALGOS,
+    TUNED_ALGOS,
+    ConfigError,
+    LinearSchedule,
+    config_dir,
+    load_entry,
+    parse_kwargs,
+)
 
 ENTRIES = [(algo, env_id) for algo in ALGOS for env_id in yaml.safe_load((config_dir() / f"{algo}.yml").read_text())]
 
 
 def test_every_algorithm_has_a_file_with_hopper_and_other_mujoco_entries():
-    for algo in ALGOS:
+    for algo in REPORT_ALGOS:
         env_ids = set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text()))
         assert {"Hopper-v4", "Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5"} <= env_ids, algo
+    for algo in TUNED_ALGOS:  # tuned on Hopper only
+        assert set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text())) == {"Hopper-v4", "Hopper-v5"}, algo
+
+
+@pytest.mark.parametrize("algo", TUNED_ALGOS)
+def test_tuned_entry_trains_its_report_algorithm_and_differs_from_the_report(algo):
+    report_name = algo.removesuffix("_tuned")
+    tuned, report = load_entry(algo, "Hopper-v4"), load_entry(report_name, "Hopper-v4")
+    assert ALGOS[algo] is ALGOS[report_name]
+    assert tuned.hyperparams.get("online") == report.hyperparams.get("online")  # the same variant
+    assert tuned.raw != report.raw
+    # Tuned entries normalize; the statistics are part of what the entry trains
+    model = tuned.make_model(seed=0)
+    assert isinstance(model.get_vec_normalize_env(), VecNormalize) and model.env.num_envs == tuned.n_envs
 
 
 @pytest.mark.parametrize(("algo", "env_id"), ENTRIES)
@@ -27,7 +50,7 @@ def test_entry_loads_and_constructs(algo, env_id):
     assert model.env.num_envs == entry.n_envs and entry.n_timesteps == 100_000
 
 
-@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("algo", REPORT_ALGOS)
 @pytest.mark.parametrize("env_id", ["Hopper-v4", "Hopper-v5"])
 def test_report_entry_matches_the_class_defaults(algo, env_id):
     entry = load_entry(algo, env_id)

@@ -136,3 +136,22 @@ def test_reproduce_on_envpool(tmp_path, capsys):
     for row in ("gae_reinforce", "a2c"):
         result = json.loads((tmp_path / "runs" / row / "seed0" / "result.json").read_text())
         assert result["evaluations"] == 3 and result["timesteps"] >= 400
+
+
+def test_tuned_row_and_zoo_key_overrides(tmp_path):
+    # A tuned row trains its own entry (8 envs, VecNormalize); -p overrides reach the zoo keys too
+    protocol = Protocol(
+        timesteps=256, eval_freq=128, eval_episodes=1, final_episodes=1, seeds=(0,),
+        rows=("gae_reinforce_tuned",), extra={"n_envs": 2, "buffer_size": 10},
+    )  # fmt: skip
+    runs = reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    assert not any("error" in run for run in runs)
+    run = tmp_path / "runs" / "gae_reinforce_tuned" / "seed0"
+    assert (run / "best_model_vecnormalize.pkl").is_file()
+    assert "REINFORCE with GAE, tuned" in (tmp_path / "table.md").read_text()
+    from sb3_hopper.experiments.reproduce import _make_model
+
+    assert _make_model("gae_reinforce_tuned", protocol, seed=0).env.num_envs == 2
+    assert _make_model("gae_reinforce_tuned", Protocol(), seed=0).env.num_envs == 8  # the entry's own
+    report = _make_model("reinforce", Protocol(extra={"normalize": True}), seed=0)
+    assert report.get_vec_normalize_env() is not None and Protocol().extra == {}

@@ -42,6 +42,11 @@ ALGOS: dict[str, type[BaseAlgorithm]] = {
     "sac_auto": ReportSAC,
     "sac_fixed": ReportSAC,
 }
+# The report's settings (the entries above) stay as published; sb3-hopper's tuned Hopper settings are
+# entries of their own, under the report name + "_tuned" (zoo_configs/*_tuned.yml, docs/results/tuning.md)
+REPORT_ALGOS = tuple(ALGOS)
+TUNED_ALGOS = tuple(f"{name}_tuned" for name in ("reinforce", "gae_reinforce", "one_step_ac", "one_step_ac_online"))
+ALGOS.update({name: ALGOS[name.removesuffix("_tuned")] for name in TUNED_ALGOS})
 
 # Keys of a zoo entry that are not constructor arguments
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_wrapper", "callback", "env_kwargs", "frame_stack")

@@ -46,9 +46,13 @@ REPORT_ROWS = (
 SBX_ROWS = tuple(
     Row(f"{row.name}_sbx", f"{row.label} (SBX engine)", row.report) for row in REPORT_ROWS if row.name.startswith("sac")
 )
+# sb3-hopper's tuned settings of the on-policy rows (zoo_configs/*_tuned.yml), next to the report's numbers
+TUNED_ROWS = tuple(
+    Row(f"{row.name}_tuned", f"{row.label}, tuned", row.report) for row in REPORT_ROWS if not row.name.startswith("sac")
+)
 EXTRA_ROWS = (Row("a2c", "SB3 A2C (its defaults)"), Row("ppo", "SB3 PPO (its defaults)"), Row("td3", "SB3 TD3 (its defaults)"))
-ROWS = {row.name: row for row in REPORT_ROWS + EXTRA_ROWS}  # the rows one can run
-LABELS = {row.name: row for row in REPORT_ROWS + EXTRA_ROWS + SBX_ROWS}  # the rows a results folder can hold
+ROWS = {row.name: row for row in REPORT_ROWS + TUNED_ROWS + EXTRA_ROWS}  # the rows one can run
+LABELS = {row.name: row for row in REPORT_ROWS + TUNED_ROWS + EXTRA_ROWS + SBX_ROWS}  # the rows a results folder can hold
 
 
 @dataclass(frozen=True)
@@ -83,10 +87,11 @@ def result_row(row: str, protocol: Protocol) -> str:
 
 
 def _overrides(row: str, protocol: Protocol) -> dict[str, Any] | None:
-    """The protocol's entry overrides that this row's class accepts (a SAC buffer size leaves REINFORCE alone)."""
-    from sb3_hopper.common.config import ALGOS, constructor_parameters
+    """The protocol's entry overrides that this row accepts: its class's arguments and the zoo keys (``n_envs``,
+    ``normalize``...); a SAC buffer size leaves REINFORCE alone."""
+    from sb3_hopper.common.config import ALGOS, ZOO_KEYS, constructor_parameters
 
-    accepted = constructor_parameters(ALGOS[row])
+    accepted = {*constructor_parameters(ALGOS[row]), *ZOO_KEYS}
     return {key: value for key, value in protocol.extra.items() if key in accepted} or None
 
 

@@ -1,0 +1,23 @@
+# OneStepActorCritic offline (one update at the end of each episode), tuned for Hopper (sb3-hopper's own
+# settings, not the report's): the report's entry is one_step_ac.yml. Each key below differs from the
+# report's settings, with the reason; the evidence is docs/results/tuning.md. Tuned on Hopper-v4 only;
+# Hopper-v5 reuses the entry. Zoo format (rl_zoo3).
+Hopper-v4: &tuned
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  online: false
+  # Running mean/std of observations and of discounted returns (VecNormalize).
+  normalize: true
+  # TD errors standardised over the episode: the step size stops depending on the return's scale.
+  normalize_advantage: true
+  # Gradient norm clipped to 0.5 (as SB3's A2C/PPO).
+  max_grad_norm: 0.5
+  # Actor learning rate 1e-3 (report: 3e-4): the TD errors are standardised, so a larger step stays stable.
+  learning_rate: !!float 1e-3
+  critic_learning_rate: !!float 1e-3
+  # 10 critic steps an episode (report: 1): the TD targets of the next episode need a critic that
+  # has caught up with the last one.
+  n_critic_updates: 10
+  gamma: 0.99
+
+Hopper-v5: *tuned
