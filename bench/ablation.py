@@ -1,0 +1,166 @@
+"""Leave-one-out ablation of a tuned entry on Hopper-v4: each change of the tuned entry undone alone.
+
+Every variant is the tuned entry (``zoo_configs/<algo>_tuned.yml``) with one key set back to the report's
+value, plus the report's own entry and a few changes that were tried and not adopted. Each variant is a
+``reproduce`` folder (``OUT/<variant>/``: runs, table, curves); ``OUT/ablation.md`` and ``OUT/ablation.csv``
+put them side by side, with the difference from the tuned entry.
+
+    python bench/ablation.py gae_reinforce --out docs/results/ablation_gae_reinforce_100k
+
+All (variant, seed) runs share one pool of ``--workers`` processes; a rerun skips the runs already there.
+"""
+
+import argparse
+import csv
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_hopper.experiments.report import write_plot, write_table
+from sb3_hopper.experiments.reproduce import Protocol, _worker
+
+# variant name -> (what it changes, the row it trains, its overrides of the row's entry)
+Variant = tuple[str, str, dict[str, Any]]
+
+
+def variants(algo: str) -> dict[str, Variant]:
+    """The variants of ``algo``'s tuned entry: itself, the report, each tuned key undone, changes not adopted."""
+    tuned = f"{algo}_tuned"
+    undo: dict[str, dict[str, Any]] = {
+        "gae_reinforce": {
+            "episodes (one env, one episode an update)": {"n_envs": 1, "n_steps": None},
+            "no VecNormalize": {"normalize": False},
+            "no advantage normalisation": {"normalize_advantage": False},
+            "no gradient clipping": {"max_grad_norm": None},
+            "critic fits the Monte-Carlo return": {"critic_target": "monte_carlo"},
+            "actor learning rate 3e-4": {"learning_rate": 3e-4},
+            "80 critic steps an update": {"n_critic_updates": 80},
+        },
+        "reinforce": {
+            "episodes (one env, one episode an update)": {"n_envs": 1, "n_steps": None},
+            "no VecNormalize": {"normalize": False},
+            "no advantage normalisation": {"normalize_advantage": False},
+            "no gradient clipping": {"max_grad_norm": None},
+            "actor learning rate 3e-4": {"learning_rate": 3e-4},
+            "80 critic steps an update": {"n_critic_updates": 80},
+        },
+        "one_step_ac": {
+            "no VecNormalize": {"normalize": False},
+            "no advantage normalisation": {"normalize_advantage": False},
+            "no gradient clipping": {"max_grad_norm": None},
+            "actor learning rate 3e-4": {"learning_rate": 3e-4},
+            "1 critic step an update": {"n_critic_updates": 1},
+        },
+        "one_step_ac_online": {
+            "one env": {"n_envs": 1},
+            "no VecNormalize": {"normalize": False},
+            "no gradient clipping": {"max_grad_norm": None},
+        },
+    }[algo]
+    # Changes tried on top of the tuned entry and not adopted (the issue's list)
+    tried = {
+        "+ gamma^t factor on the policy step": {"discounted_policy_gradient": True},
+        "+ no time-limit bootstrap": {"handle_timeout_termination": False},
+        "+ state-independent std": {"policy_kwargs": "dict(state_dependent_std=False)"},
+        "+ initial std exp(-0.5)": {"policy_kwargs": "dict(log_std_init=-0.5)"},
+    }
+    table: dict[str, Variant] = {"tuned": ("the tuned entry", tuned, {}), "report": ("the report's entry", algo, {})}
+    for index, (change, overrides) in enumerate(undo.items()):
+        table[f"undo{index}"] = (f"tuned, {change}", tuned, overrides)
+    for index, (change, overrides) in enumerate(tried.items()):
+        table[f"try{index}"] = (f"tuned {change}", tuned, overrides)
+    return table
+
+
+def summary(folder: Path) -> dict[str, float]:
+    runs = [json.loads(path.read_text()) for path in sorted(folder.glob("runs/*/seed*/result.json"))]
+    performance = [run["performance"] for run in runs]
+    normalized = [run["auc_normalized"] for run in runs]
+    return {
+        "seeds": len(runs),
+        "performance": float(np.mean(performance)) if runs else float("nan"),
+        "performance_std": float(np.std(performance)) if runs else float("nan"),
+        "auc_normalized": float(np.mean(normalized)) if runs else float("nan"),
+        "auc_normalized_std": float(np.std(normalized)) if runs else float("nan"),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("algo", choices=["gae_reinforce", "reinforce", "one_step_ac", "one_step_ac_online"])
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--timesteps", type=int, default=100_000)
+    parser.add_argument("--eval-freq", type=int, default=5000)
+    parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--final-episodes", type=int, default=20)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--only", nargs="+", default=None, help="run these variants only (default: all)")
+    args = parser.parse_args(argv)
+
+    table = variants(args.algo)
+    chosen = {name: table[name] for name in (args.only or table)}
+    base = Protocol(
+        timesteps=args.timesteps,
+        eval_freq=args.eval_freq,
+        eval_episodes=args.eval_episodes,
+        final_episodes=args.final_episodes,
+        seeds=tuple(args.seeds),
+    )
+    protocols = {name: replace(base, rows=(row,), extra=overrides) for name, (_, row, overrides) in chosen.items()}
+    for name, protocol in protocols.items():
+        (args.out / name).mkdir(parents=True, exist_ok=True)
+        (args.out / name / "protocol.json").write_text(json.dumps(asdict(protocol), indent=2) + "\n")
+    jobs = [
+        (protocol.rows[0], seed, protocol, str(args.out / name)) for name, protocol in protocols.items() for seed in args.seeds
+    ]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for result in pool.map(_worker, *zip(*jobs, strict=True)):
+            if "error" in result:
+                status = result["error"]
+            else:
+                status = f"{result['performance']:.0f}, AUC-norm {result['auc_normalized']:.0f}"
+            print(f"{result['row']} seed {result['seed']}: {status}", flush=True)
+
+    rows = []
+    for name in table:
+        folder = args.out / name
+        if not any(folder.glob("runs/*/seed*/result.json")):
+            continue
+        write_table(folder)
+        write_plot(folder)
+        rows.append({"variant": name, "change": table[name][0], "overrides": json.dumps(table[name][2]), **summary(folder)})
+    tuned = next(row for row in rows if row["variant"] == "tuned") if any(r["variant"] == "tuned" for r in rows) else None
+    with open(args.out / "ablation.csv", "w", newline="") as file:
+        writer = csv.DictWriter(file, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    lines = [
+        f"# Ablation of {args.algo}_tuned on {base.env_id}",
+        "",
+        f"{args.timesteps} steps a run, seeds {' '.join(map(str, args.seeds))}; evaluation of {args.eval_episodes} "
+        f"deterministic episodes every {args.eval_freq} steps and at the start; performance = the best weights over "
+        f"{args.final_episodes} episodes. Mean ± std over seeds; the difference is from the tuned entry.",
+        "",
+        "| variant | change | seeds | performance | AUC normalized | AUC normalized - tuned |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        delta = f"{row['auc_normalized'] - tuned['auc_normalized']:+.0f}" if tuned and row is not tuned else ""
+        lines.append(
+            f"| {row['variant']} | {row['change']} `{row['overrides']}` | {row['seeds']} | "
+            f"{row['performance']:.0f} ± {row['performance_std']:.0f} | "
+            f"{row['auc_normalized']:.0f} ± {row['auc_normalized_std']:.0f} | {delta} |"
+        )
+    (args.out / "ablation.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""Our Hopper-v4 results next to the report's and the public numbers for the same algorithms.
+
+Reads ``reproduce`` folders (their ``runs/ROW/seedS/result.json`` and ``evaluations.npz``) and writes one
+markdown table: per row, seeds, performance (best weights), the normalized AUC (average return over the
+evaluation curve), the final evaluation (mean over seeds of the last point of the curve), and the public
+figure of the same algorithm at the same budget.
+
+    python bench/compare_public.py docs/results/tuned_100k docs/results/reproduce_onpolicy_100k \
+        docs/results/sac_engines_100k docs/results/tuned_1m --out docs/results/public_comparison.md
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sb3_hopper.experiments.reproduce import LABELS
+
+# Public numbers on Hopper (the project's design notes, section 3): normalized AUC at 100k / final return at
+# 100k / final return at 1M. Tianshou: MuJoCo benchmark, Hopper-v3, 10 seeds (sampled actions for the
+# on-policy algorithms); Spinning Up: VPG with GAE, its benchmark page (3 seeds).
+PUBLIC = {
+    "reinforce": ("Tianshou REINFORCE", 68, 199, 390),
+    "gae_reinforce": ("Spinning Up VPG (GAE)", 99, None, 391),
+    "one_step_ac": ("Tianshou A2C (the closest public actor-critic)", 478, 683, 1224),
+    "one_step_ac_online": ("Tianshou A2C (the closest public actor-critic)", 478, 683, 1224),
+    "sac_auto": ("Tianshou SAC", 1009, 2614, 3532),
+    "sac_fixed": ("Tianshou SAC", 1009, 2614, 3532),
+}
+
+
+def base_row(name: str) -> str:
+    return name.removesuffix("_sbx").removesuffix("_tuned")
+
+
+def rows_of(folder: Path) -> list[dict]:
+    table = []
+    order = list(LABELS)
+    row_dirs = [path for path in (folder / "runs").iterdir() if path.is_dir()]
+    for row_dir in sorted(row_dirs, key=lambda path: order.index(path.name) if path.name in order else len(order)):
+        runs = [json.loads(path.read_text()) for path in sorted(row_dir.glob("seed*/result.json"))]
+        if not runs:
+            continue
+        finals = [float(np.load(row_dir / f"seed{run['seed']}" / "evaluations.npz")["results"][-1].mean()) for run in runs]
+        table.append({
+            "row": row_dir.name,
+            "timesteps": runs[0]["timesteps"],
+            "seeds": len(runs),
+            "performance": [run["performance"] for run in runs],
+            "auc_normalized": [run["auc_normalized"] for run in runs],
+            "final": finals,
+        })  # fmt: skip
+    return table
+
+
+def cell(values: list[float]) -> str:
+    return f"{np.mean(values):.0f} ± {np.std(values):.0f}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("folders", type=Path, nargs="+")
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    lines = [
+        "# Ours next to the report and the public numbers (Hopper)",
+        "",
+        "Ours: Hopper-v4, deterministic evaluation; mean ± std over seeds. Performance: the best weights re-evaluated "
+        "(50 episodes); AUC normalized: the average return over the evaluation curve; final: the last evaluation "
+        "of the curve. Public: Tianshou's MuJoCo benchmark (Hopper-v3, 10 seeds, sampled actions for its on-policy "
+        "algorithms) and Spinning Up's benchmark, as quoted in the design notes; the public figure is the one at "
+        "the same budget (normalized AUC and final return at 100k; final return at 1M).",
+        "",
+        "| results folder | row | steps | seeds | performance | AUC normalized | final evaluation | report: performance "
+        "| public algorithm | public: AUC normalized at 100k | public: final return at this budget |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for folder in args.folders:
+        for row in rows_of(folder):
+            label = LABELS[row["row"]].label if row["row"] in LABELS else row["row"]
+            report = LABELS[row["row"]].report if row["row"] in LABELS else None
+            public = PUBLIC.get(base_row(row["row"]))
+            at_100k = row["timesteps"] < 500_000  # an episode-mode run ends a few steps past its budget
+            public_final = (public[2] if at_100k else public[3]) if public else None
+            report_cell = f"{report[0]:.0f} ± {report[1]:.0f}" if report else "-"
+            lines.append(
+                f"| {folder.name} | {label} | {row['timesteps']} | {row['seeds']} | {cell(row['performance'])} | "
+                f"{cell(row['auc_normalized'])} | {cell(row['final'])} | {report_cell} | "
+                f"{public[0] if public else '-'} | {public[1] if public and at_100k else '-'} | "
+                f"{public_final if public_final is not None else '-'} |"
+            )
+    text = "\n".join(lines) + "\n"
+    args.out.write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
