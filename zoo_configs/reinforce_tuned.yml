@@ -1,6 +1,8 @@
 # Reinforce, tuned for Hopper (sb3-hopper's own settings, not the report's): the report's entry is
-# reinforce.yml. Each key below differs from the report's settings, with the reason; the evidence is
-# docs/results/tuning.md. Tuned on Hopper-v4 only; Hopper-v5 reuses the entry. Zoo format (rl_zoo3).
+# reinforce.yml. Each key below differs from the report's settings, with the reason. Evidence:
+# docs/results/tuning.md (tuned vs report over 5 seeds; the key-by-key ablation was run for
+# gae_reinforce_tuned, whose changes these share). Tuned on Hopper-v4 only; Hopper-v5 reuses the entry.
+# Zoo format (rl_zoo3).
 Hopper-v4: &tuned
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
