@@ -31,5 +31,9 @@ Hopper-v4: &tuned
   n_critic_updates: 20
   gamma: 0.99
   gae_lambda: 0.95
+  # Initial std exp(-0.5) = 0.61 (report: exp(0) = 1), the std head's bias; adopted after the ablation,
+  # where it was the one change tried on top that helped: performance 2662 ± 131 (tuned: 1376 ± 737),
+  # normalized AUC +36.
+  policy_kwargs: "dict(log_std_init=-0.5)"
 
 Hopper-v5: *tuned
