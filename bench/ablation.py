@@ -31,24 +31,19 @@ Variant = tuple[str, str, dict[str, Any]]
 def variants(algo: str) -> dict[str, Variant]:
     """The variants of ``algo``'s tuned entry: itself, the report, each tuned key undone, changes not adopted."""
     tuned = f"{algo}_tuned"
+    # The two REINFORCE entries share their keys but the critic's target (the order names the folders: undoN)
+    gae_undo: dict[str, dict[str, Any]] = {
+        "episodes (one env, one episode an update)": {"n_envs": 1, "n_steps": None},
+        "no VecNormalize": {"normalize": False},
+        "no advantage normalisation": {"normalize_advantage": False},
+        "no gradient clipping": {"max_grad_norm": None},
+        "critic fits the Monte-Carlo return": {"critic_target": "monte_carlo"},
+        "actor learning rate 3e-4": {"learning_rate": 3e-4},
+        "80 critic steps an update": {"n_critic_updates": 80},
+    }
     undo: dict[str, dict[str, Any]] = {
-        "gae_reinforce": {
-            "episodes (one env, one episode an update)": {"n_envs": 1, "n_steps": None},
-            "no VecNormalize": {"normalize": False},
-            "no advantage normalisation": {"normalize_advantage": False},
-            "no gradient clipping": {"max_grad_norm": None},
-            "critic fits the Monte-Carlo return": {"critic_target": "monte_carlo"},
-            "actor learning rate 3e-4": {"learning_rate": 3e-4},
-            "80 critic steps an update": {"n_critic_updates": 80},
-        },
-        "reinforce": {
-            "episodes (one env, one episode an update)": {"n_envs": 1, "n_steps": None},
-            "no VecNormalize": {"normalize": False},
-            "no advantage normalisation": {"normalize_advantage": False},
-            "no gradient clipping": {"max_grad_norm": None},
-            "actor learning rate 3e-4": {"learning_rate": 3e-4},
-            "80 critic steps an update": {"n_critic_updates": 80},
-        },
+        "gae_reinforce": gae_undo,
+        "reinforce": {change: keys for change, keys in gae_undo.items() if "critic_target" not in keys},
         "one_step_ac": {
             "no VecNormalize": {"normalize": False},
             "no advantage normalisation": {"normalize_advantage": False},
