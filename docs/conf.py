@@ -10,7 +10,8 @@ extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.viewcode"]
 source_suffix = {".md": "markdown"}
 myst_enable_extensions = ["colon_fence"]
 myst_heading_anchors = 3
-exclude_patterns = ["_build", "results/first_runs", "results/sac_short", "results/reproduce_*"]
+# The results folders and generated tables are included into pages, not pages of their own
+exclude_patterns = ["_build", "results/*/**", "results/public_comparison.md"]
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "none"
