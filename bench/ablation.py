@@ -15,14 +15,14 @@ import csv
 import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sb3_hopper.experiments.report import write_plot, write_table
-from sb3_hopper.experiments.reproduce import Protocol, _worker
+from sb3_hopper.experiments.report import load_runs, write_plot, write_table
+from sb3_hopper.experiments.reproduce import Protocol, _worker, start
 
 # variant name -> (what it changes, the row it trains, its overrides of the row's entry)
 Variant = tuple[str, str, dict[str, Any]]
@@ -72,16 +72,16 @@ def variants(algo: str) -> dict[str, Variant]:
     return table
 
 
-def summary(folder: Path) -> dict[str, float]:
-    runs = [json.loads(path.read_text()) for path in sorted(folder.glob("runs/*/seed*/result.json"))]
+def summary(runs: list[dict[str, Any]]) -> dict[str, float]:
+    """Seeds, and mean and std over them of the performance and the normalized AUC."""
     performance = [run["performance"] for run in runs]
     normalized = [run["auc_normalized"] for run in runs]
     return {
         "seeds": len(runs),
-        "performance": float(np.mean(performance)) if runs else float("nan"),
-        "performance_std": float(np.std(performance)) if runs else float("nan"),
-        "auc_normalized": float(np.mean(normalized)) if runs else float("nan"),
-        "auc_normalized_std": float(np.std(normalized)) if runs else float("nan"),
+        "performance": float(np.mean(performance)),
+        "performance_std": float(np.std(performance)),
+        "auc_normalized": float(np.mean(normalized)),
+        "auc_normalized_std": float(np.std(normalized)),
     }
 
 
@@ -108,14 +108,14 @@ def main(argv: list[str] | None = None) -> int:
         seeds=tuple(args.seeds),
     )
     protocols = {name: replace(base, rows=(row,), extra=overrides) for name, (_, row, overrides) in chosen.items()}
-    for name, protocol in protocols.items():
-        (args.out / name).mkdir(parents=True, exist_ok=True)
-        (args.out / name / "protocol.json").write_text(json.dumps(asdict(protocol), indent=2) + "\n")
+    # Each variant's folder gets its protocol.json; only its missing runs are submitted
     jobs = [
-        (protocol.rows[0], seed, protocol, str(args.out / name)) for name, protocol in protocols.items() for seed in args.seeds
+        (row, seed, protocol, str(args.out / name))
+        for name, protocol in protocols.items()
+        for row, seed in start(protocol, args.out / name)[0]
     ]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for result in pool.map(_worker, *zip(*jobs, strict=True)):
+        for result in pool.map(_worker, *zip(*jobs, strict=True)) if jobs else ():
             if "error" in result:
                 status = result["error"]
             else:
@@ -125,12 +125,13 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for name in table:
         folder = args.out / name
-        if not any(folder.glob("runs/*/seed*/result.json")):
+        runs = load_runs(folder) if (folder / "runs").is_dir() else []
+        if not runs:
             continue
         write_table(folder)
         write_plot(folder)
-        rows.append({"variant": name, "change": table[name][0], "overrides": json.dumps(table[name][2]), **summary(folder)})
-    tuned = next(row for row in rows if row["variant"] == "tuned") if any(r["variant"] == "tuned" for r in rows) else None
+        rows.append({"variant": name, "change": table[name][0], "overrides": json.dumps(table[name][2]), **summary(runs)})
+    tuned = next((row for row in rows if row["variant"] == "tuned"), None)
     with open(args.out / "ablation.csv", "w", newline="") as file:
         writer = csv.DictWriter(file, fieldnames=list(rows[0]))
         writer.writeheader()

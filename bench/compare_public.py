@@ -10,12 +10,12 @@ figure of the same algorithm at the same budget.
 """
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from sb3_hopper.experiments.report import load_curve, load_runs
 from sb3_hopper.experiments.reproduce import LABELS
 
 # Public numbers on Hopper (the project's design notes, section 3): normalized AUC at 100k / final return at
@@ -36,23 +36,21 @@ def base_row(name: str) -> str:
 
 
 def rows_of(folder: Path) -> list[dict]:
-    table = []
-    order = list(LABELS)
-    row_dirs = [path for path in (folder / "runs").iterdir() if path.is_dir()]
-    for row_dir in sorted(row_dirs, key=lambda path: order.index(path.name) if path.name in order else len(order)):
-        runs = [json.loads(path.read_text()) for path in sorted(row_dir.glob("seed*/result.json"))]
-        if not runs:
-            continue
-        finals = [float(np.load(row_dir / f"seed{run['seed']}" / "evaluations.npz")["results"][-1].mean()) for run in runs]
-        table.append({
-            "row": row_dir.name,
+    """A results folder's rows in the table's order, with each run's performance, normalized AUC and last evaluation."""
+    by_row: dict[str, list[dict]] = {}
+    for run in load_runs(folder):
+        by_row.setdefault(run["row"], []).append(run)
+    return [
+        {
+            "row": name,
             "timesteps": runs[0]["timesteps"],
             "seeds": len(runs),
             "performance": [run["performance"] for run in runs],
             "auc_normalized": [run["auc_normalized"] for run in runs],
-            "final": finals,
-        })  # fmt: skip
-    return table
+            "final": [float(load_curve(folder, name, run["seed"])[1][-1]) for run in runs],
+        }
+        for name, runs in by_row.items()
+    ]
 
 
 def cell(values: list[float]) -> str:

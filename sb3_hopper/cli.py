@@ -28,8 +28,9 @@ from sb3_hopper.common.config import ALGOS, ConfigError, ZooEntry, check_algo, c
 from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.sac import BACKENDS
 
-# log_interval of learn(): on-policy algorithms count updates (episodes, or steps online), SAC episodes
-LOG_INTERVAL = {"one_step_ac_online": 5000, "one_step_ac_online_tuned": 5000, "sac_auto": 10, "sac_fixed": 10}
+# log_interval of learn(): on-policy algorithms count updates (episodes, or steps online), SAC episodes;
+# a tuned entry logs as its report entry
+LOG_INTERVAL = {"one_step_ac_online": 5000, "sac_auto": 10, "sac_fixed": 10}
 DEFAULT_LOG_INTERVAL = 100
 RUN_FILES = ("model.zip", "best_model.zip", "evaluations.npz", "evaluations.csv", "config.yml", "progress.csv", "result.json")
 
@@ -228,7 +229,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         model.learn(
             n_timesteps,
             callback=CallbackList(callbacks),
-            log_interval=args.log_interval or LOG_INTERVAL.get(args.algo, DEFAULT_LOG_INTERVAL),
+            log_interval=args.log_interval or LOG_INTERVAL.get(args.algo.removesuffix("_tuned"), DEFAULT_LOG_INTERVAL),
             progress_bar=progress_bar,
         )
     except BaseException as error:  # Ctrl-C, or an error such as a NaN loss: keep what was trained
