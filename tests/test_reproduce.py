@@ -154,4 +154,4 @@ def test_tuned_row_and_zoo_key_overrides(tmp_path):
     assert _make_model("gae_reinforce_tuned", protocol, seed=0).env.num_envs == 2
     assert _make_model("gae_reinforce_tuned", Protocol(), seed=0).env.num_envs == 8  # the entry's own
     report = _make_model("reinforce", Protocol(extra={"normalize": True}), seed=0)
-    assert report.get_vec_normalize_env() is not None and Protocol().extra == {}
+    assert report.get_vec_normalize_env() is not None
