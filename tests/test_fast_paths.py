@@ -11,8 +11,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from torch import nn
 
 from sb3_hopper import GAEReinforce, Reinforce
+from sb3_hopper.common.numpy_actor import NumpyGaussianActor
 from sb3_hopper.common.pg_algorithm import _listens
-from sb3_hopper.common.policies import _NumpyGaussianActor
 
 
 def _train(cls, kwargs, fast, n_envs=1, steps=600):
@@ -28,7 +28,7 @@ def test_fast_rollout_learns_the_same_parameters_as_the_distribution_path(config
     cls, kwargs = CONFIGS[config]
     fast = _train(cls, kwargs, fast=True)
     plain = _train(cls, kwargs, fast=False)
-    assert isinstance(fast.policy._fast_actor, _NumpyGaussianActor)
+    assert isinstance(fast.policy._fast_actor, NumpyGaussianActor)
     assert plain.policy._fast_actor is None  # never built: the plain run took the distribution path
     assert fast.num_timesteps == plain.num_timesteps
     assert fast._n_updates == plain._n_updates > 0

@@ -254,24 +254,34 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         ]
 
     def _rollout_values(
-        self, rollout_buffer: PGRolloutBuffer, timeouts: list[tuple[int, int, np.ndarray]], last_obs: np.ndarray
+        self,
+        rollout_buffer: PGRolloutBuffer,
+        timeouts: list[tuple[int, int, np.ndarray]],
+        last_obs: np.ndarray,
+        step_values: list[th.Tensor] | None = None,
     ) -> th.Tensor:
         """
         One critic pass over the whole rollout: the value of every step (into the buffer), ``gamma * V(terminal_obs)``
         added to the reward of every truncated step, and the values of ``last_obs`` (returned, for the cut).
 
         The critic does not change during a rollout, so these are the values a per-step pass would give
-        (to float rounding: one batched matrix product instead of one per step).
+        (to float rounding: one batched matrix product instead of one per step). ``step_values`` are the
+        values ``policy.forward`` gave at each step, where the rollout went through it: those are kept,
+        and the pass covers the truncated and last observations only (as SB3's ``collect_rollouts``).
         """
         obs_shape = rollout_buffer.obs_shape
-        batches = [rollout_buffer.observations_batch()]
+        batches = [rollout_buffer.observations_batch()] if step_values is None else []
         batches += [np.asarray(obs).reshape(1, *obs_shape) for _, _, obs in timeouts]
         batches.append(np.asarray(last_obs).reshape(self.n_envs, *obs_shape))
         with th.no_grad():
             values = self.policy.predict_values(obs_as_tensor(np.concatenate(batches), self.device)).flatten()  # type: ignore[arg-type]
         values_np = values.cpu().numpy()
-        n_steps = rollout_buffer.pos * self.n_envs
-        rollout_buffer.set_values(values_np[:n_steps])
+        if step_values is None:
+            n_steps = rollout_buffer.pos * self.n_envs
+            rollout_buffer.set_values(values_np[:n_steps])
+        else:
+            n_steps = 0
+            rollout_buffer.set_values(th.cat([value.flatten() for value in step_values]).cpu().numpy())
         for offset, (step, idx, _) in enumerate(timeouts):
             rollout_buffer.rewards[step, idx] += self.gamma * values_np[n_steps + offset]
         return values[-self.n_envs :]
@@ -286,9 +296,11 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         """
         Collect ``n_steps`` steps per env, or ``n_episodes`` complete episodes, and fill the rollout buffer.
 
-        Each step runs the actor only (``policy.rollout_actions``); the critic's values of the whole
-        rollout, of the terminal observations of truncated episodes and of the last observation are
-        computed in one batch at the end (the critic does not change during a rollout).
+        Each step runs the actor only (``policy.rollout_actions``, samples of ``policy.get_distribution``);
+        the critic's values of the whole rollout, of the terminal observations of truncated episodes and
+        of the last observation are computed in one batch at the end (the critic does not change during
+        a rollout). A policy that overrides ``forward`` is called at each step for its actions and
+        values instead, as SB3's A2C calls it (``policy.rollout_through_forward``).
         Callbacks are called at every step, as SB3's; their ``locals`` hold no per-step ``values``.
 
         :param env: The training environment
@@ -313,10 +325,18 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         reshape_discrete = isinstance(self.action_space, spaces.Discrete)
         listens = _listens(callback)
         timeouts: list[tuple[int, int, np.ndarray]] = []  # (step, env, terminal observation) of truncated episodes
+        # A policy whose forward is overridden gives each step's actions and values, as in SB3's A2C
+        step_values: list[th.Tensor] | None = [] if self.policy.rollout_through_forward else None
         n_steps = 0
         n_episodes = 0
         while True:
-            actions = self.policy.rollout_actions(self._last_obs)  # type: ignore[arg-type]
+            if step_values is None:
+                actions = self.policy.rollout_actions(self._last_obs)  # type: ignore[arg-type]
+            else:
+                with th.no_grad():
+                    actions_tensor, values, _ = self.policy(obs_as_tensor(self._last_obs, self.device))  # type: ignore[arg-type]
+                actions = actions_tensor.cpu().numpy()
+                step_values.append(values)
             # Clip the actions to avoid out of bound error, as we sample from an unbounded Gaussian
             clipped_actions = np.clip(actions, low, high) if low is not None else actions
             new_obs, rewards, dones, infos = env.step(clipped_actions)
@@ -351,7 +371,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             elif n_steps >= self.n_steps:  # type: ignore[operator]
                 break
 
-        last_values = self._rollout_values(rollout_buffer, timeouts, new_obs)  # type: ignore[arg-type]
+        last_values = self._rollout_values(rollout_buffer, timeouts, new_obs, step_values)  # type: ignore[arg-type]
         rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
 
         callback.update_locals(locals())

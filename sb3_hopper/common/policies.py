@@ -1,6 +1,5 @@
 """Policies for the policy-gradient family: an actor-critic with separate actor and critic parameters."""
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -12,92 +11,16 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, Flatten
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
+from sb3_hopper.common.numpy_actor import NumpyGaussianActor, overridden
 
-def _relu(x: np.ndarray) -> np.ndarray:
-    return np.maximum(x, 0.0, out=x)
-
-
-# Activations the NumPy rollout actor knows (any other takes the distribution path)
-_ACTIVATIONS: dict[type[nn.Module], Callable[[np.ndarray], np.ndarray]] = {nn.Tanh: np.tanh, nn.ReLU: _relu}
-
-
-class _NumpyGaussianActor:
-    """The Gaussian actor of a ``PGActorCriticPolicy`` in NumPy, on views of its parameters (no copies)."""
-
-    def __init__(
-        self,
-        params: list[th.Tensor],
-        layers: list[tuple[np.ndarray, np.ndarray] | Callable[[np.ndarray], np.ndarray]],
-        mean: tuple[np.ndarray, np.ndarray],
-        log_std: tuple[np.ndarray, np.ndarray] | np.ndarray,
-        log_std_bounds: tuple[float, float],
-        action_shape: tuple[int, ...],
-    ):
-        self._params = params
-        self._pointers = [param.data_ptr() for param in params]
-        self._layers = layers
-        self._mean = mean
-        self._log_std = log_std
-        self._low, self._high = log_std_bounds
-        self._action_shape = action_shape
-
-    @classmethod
-    def build(cls, policy: "PGActorCriticPolicy") -> "_NumpyGaussianActor | None":
-        """The NumPy actor of this policy, or None where it is not the plain case."""
-        if not (
-            isinstance(policy.action_dist, DiagGaussianDistribution)
-            and isinstance(policy.observation_space, spaces.Box)
-            and isinstance(policy.pi_features_extractor, FlattenExtractor)
-            and isinstance(policy.action_net, nn.Linear)
-            and policy.device.type == "cpu"
-        ):
-            return None
-        params: list[th.Tensor] = []
-
-        def view(param: th.Tensor | None) -> np.ndarray:
-            if param is None or param.dtype != th.float32:
-                raise TypeError
-            params.append(param)
-            return param.detach().numpy()
-
-        try:
-            layers: list[tuple[np.ndarray, np.ndarray] | Callable[[np.ndarray], np.ndarray]] = []
-            for module in policy.mlp_extractor.policy_net:
-                if isinstance(module, nn.Linear):
-                    layers.append((view(module.weight).T, view(module.bias)))
-                elif type(module) in _ACTIVATIONS:
-                    layers.append(_ACTIVATIONS[type(module)])
-                else:
-                    return None
-            mean = (view(policy.action_net.weight).T, view(policy.action_net.bias))
-            if policy.state_dependent_std:
-                log_std: tuple[np.ndarray, np.ndarray] | np.ndarray = (
-                    view(policy.log_std_net.weight).T,
-                    view(policy.log_std_net.bias),
-                )
-            else:
-                log_std = view(policy.log_std)
-        except TypeError:  # a layer without bias, or not float32
-            return None
-        return cls(params, layers, mean, log_std, policy._log_std_bounds, policy.action_space.shape)  # type: ignore[arg-type]
-
-    def valid(self) -> bool:
-        """Whether the views still show the parameters (False once a parameter's storage was replaced)."""
-        return all(param.data_ptr() == pointer for param, pointer in zip(self._params, self._pointers, strict=True))
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        features = np.asarray(obs, dtype=np.float32).reshape(len(obs), -1)
-        latent = features
-        for layer in self._layers:
-            latent = latent @ layer[0] + layer[1] if isinstance(layer, tuple) else layer(latent)
-        mean = latent @ self._mean[0] + self._mean[1]
-        if isinstance(self._log_std, tuple):
-            std = np.exp(np.clip(features @ self._log_std[0] + self._log_std[1], self._low, self._high))
-        else:
-            std = np.exp(self._log_std)
-        # torch.distributions.Normal(mean, std).sample() is mean + std * (a standard normal draw of torch's generator)
-        noise = th.randn(mean.shape).numpy()
-        return (mean + std * noise).reshape((-1, *self._action_shape))
+# The policy's methods that define the rollout's actions: the NumPy actor stands in for them only where none is overridden
+ACTOR_METHODS = (
+    "forward",
+    "get_distribution",
+    "_distribution_from_features",
+    "_get_action_dist_from_latent",
+    "extract_features",
+)
 
 
 _FUSED_ADAM_ON_CPU = tuple(int(part) for part in th.__version__.split(".")[:2]) >= (2, 4)
@@ -177,7 +100,7 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         self._state_dependent_std = state_dependent_std
         # The rollout's actor in NumPy (rollout_actions), built at its first use
         self.fast_rollout = True
-        self._fast_actor: _NumpyGaussianActor | bool | None = None
+        self._fast_actor: NumpyGaussianActor | bool | None = None
         self._log_std_bounds = (low, high)
         super().__init__(
             observation_space,
@@ -269,32 +192,45 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         actions = actions.reshape((-1, *self.action_space.shape))  # type: ignore[misc]
         return actions, values, log_prob
 
+    @property
+    def rollout_through_forward(self) -> bool:
+        """
+        Whether rollouts take each step's actions and values from ``forward``, SB3's A2C/PPO contract:
+        True where a subclass overrides ``forward``. Otherwise they sample through :meth:`rollout_actions`
+        and the values come from ``predict_values`` over the whole rollout.
+        """
+        return bool(overridden(self, PGActorCriticPolicy, ("forward",)))
+
+    def stock_actor(self) -> bool:
+        """Whether none of the policy's methods that define the rollout's actions is overridden (``ACTOR_METHODS``)."""
+        return not overridden(self, PGActorCriticPolicy, ACTOR_METHODS)
+
     def rollout_actions(self, obs: np.ndarray) -> np.ndarray:
         """
         The rollout's forward pass: sampled actions only, as a NumPy array (the values of a rollout are
         computed for all its steps at once, the log probabilities by the update, which needs their gradients).
 
-        For a Gaussian policy on the CPU, over a flattened Box observation, with an MLP of ``Linear``
-        and ``Tanh``/``ReLU`` layers (the default policy), the actor runs in NumPy on views of its
-        parameters (the optimizer updates them in place), and the noise is drawn from torch's generator
-        exactly as ``torch.distributions.Normal.sample`` draws it: the same random stream and, to float
-        rounding, the same actions as the distribution path, several times faster for a small batch
-        (torch's per-operation dispatch costs more than the arithmetic there). ``fast_rollout = False``
-        forces the distribution path; any other policy takes it anyway.
+        The actions are samples of :meth:`get_distribution`, the distribution that ``predict()`` and the
+        update use. For the stock actor (a Gaussian on the CPU over a flattened Box observation, the stock
+        features extractor, an MLP of ``Linear`` and ``Tanh``/``ReLU`` layers, none of ``ACTOR_METHODS``
+        overridden: the default policy), the actor runs in NumPy on views of its parameters (the optimizer
+        updates them in place), and the noise is drawn from torch's generator exactly as
+        ``torch.distributions.Normal.sample`` draws it: the same random stream and, to float rounding, the
+        same actions as ``get_distribution``, several times faster for a small batch (torch's per-operation
+        dispatch costs more than the arithmetic there). ``fast_rollout = False`` forces the distribution
+        path; any other policy takes it anyway.
 
         :param obs: Observation (as given by the env, not yet preprocessed), with a batch dimension
         :return: actions, shaped like the action space with a batch dimension
         """
         if self.fast_rollout:
             actor = self._fast_actor
-            if actor is None or (isinstance(actor, _NumpyGaussianActor) and not actor.valid()):
-                actor = self._fast_actor = _NumpyGaussianActor.build(self) or False
-            if isinstance(actor, _NumpyGaussianActor):
+            if actor is None or (isinstance(actor, NumpyGaussianActor) and not actor.valid()):
+                actor = self._fast_actor = (self.stock_actor() and NumpyGaussianActor.build(self)) or False
+            if isinstance(actor, NumpyGaussianActor):
                 return actor(obs)
         with th.no_grad():
-            obs_tensor = th.as_tensor(obs, device=self.device)
-            pi_features = super(ActorCriticPolicy, self).extract_features(obs_tensor, self.pi_features_extractor)
-            actions = self._distribution_from_features(pi_features).get_actions()
+            actions = self.get_distribution(th.as_tensor(obs, device=self.device)).get_actions()
         return actions.reshape((-1, *self.action_space.shape)).cpu().numpy()  # type: ignore[misc]
 
     def evaluate_actions(self, obs: PyTorchObs, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:

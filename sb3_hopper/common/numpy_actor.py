@@ -1,0 +1,144 @@
+"""The rollout's actor in NumPy: the stock Gaussian MLP actor of a ``PGActorCriticPolicy`` on views of its parameters."""
+
+from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.preprocessing import is_image_space
+from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
+from torch import nn
+
+if TYPE_CHECKING:
+    from sb3_hopper.common.policies import PGActorCriticPolicy
+
+
+def _relu(x: np.ndarray) -> np.ndarray:
+    return np.maximum(x, 0.0, out=x)
+
+
+# Activations the NumPy rollout actor knows, by exact type (a subclass may compute something else)
+_ACTIVATIONS: dict[type[nn.Module], Callable[[np.ndarray], np.ndarray]] = {nn.Tanh: np.tanh, nn.ReLU: _relu}
+
+Layer = tuple[np.ndarray, np.ndarray] | Callable[[np.ndarray], np.ndarray]
+
+
+def overridden(obj: object, base: type, names: Iterable[str]) -> list[str]:
+    """The methods among ``names`` that ``type(obj)`` defines otherwise than ``base`` (a subclass's override)."""
+    return [name for name in names if getattr(type(obj), name, None) is not getattr(base, name, None)]
+
+
+def _stock_features(policy: "PGActorCriticPolicy") -> bool:
+    """Whether the actor's features are the flattened observation cast to float32, as NumPy computes them."""
+    extractor = policy.pi_features_extractor
+    return (
+        isinstance(policy.observation_space, spaces.Box)
+        # preprocess_obs divides images by 255: not done here
+        and not (policy.normalize_images and is_image_space(policy.observation_space))
+        and isinstance(extractor, FlattenExtractor)
+        and not overridden(extractor, FlattenExtractor, ("forward",))
+        and type(extractor.flatten) is nn.Flatten
+        and (extractor.flatten.start_dim, extractor.flatten.end_dim) == (1, -1)
+    )
+
+
+def _stock_layers(policy: "PGActorCriticPolicy") -> bool:
+    """Whether the actor's latent and heads are the stock modules (exact types: a subclass may change ``forward``)."""
+    extractor = policy.mlp_extractor
+    heads = [policy.action_net] + ([policy.log_std_net] if policy.state_dependent_std else [])
+    return (
+        isinstance(extractor, MlpExtractor)
+        and not overridden(extractor, MlpExtractor, ("forward", "forward_actor"))
+        and type(extractor.policy_net) is nn.Sequential
+        and all(type(head) is nn.Linear for head in heads)
+        and all(type(module) is nn.Linear or type(module) in _ACTIVATIONS for module in extractor.policy_net)
+    )
+
+
+class NumpyGaussianActor:
+    """
+    The Gaussian actor of a ``PGActorCriticPolicy`` in NumPy, on views of its parameters (no copies).
+
+    Built only for the stock actor (:meth:`build` checks every piece that defines the actions), so
+    that it samples what the policy's ``get_distribution`` would: the same random stream and, to float
+    rounding, the same actions.
+    """
+
+    def __init__(
+        self,
+        params: list[th.Tensor],
+        layers: list[Layer],
+        mean: tuple[np.ndarray, np.ndarray],
+        log_std: tuple[np.ndarray, np.ndarray] | np.ndarray,
+        log_std_bounds: tuple[float, float],
+        action_shape: tuple[int, ...],
+    ):
+        self._params = params
+        self._pointers = [param.data_ptr() for param in params]
+        self._layers = layers
+        self._mean = mean
+        self._log_std = log_std
+        self._low, self._high = log_std_bounds
+        self._action_shape = action_shape
+
+    @classmethod
+    def build(cls, policy: "PGActorCriticPolicy") -> "NumpyGaussianActor | None":
+        """
+        The NumPy actor of this policy, or None where it would not provably compute the policy's own actions:
+        a Gaussian on the CPU over a flattened Box observation, with the stock features extractor, MLP
+        (``Linear`` and ``Tanh``/``ReLU`` layers) and heads, all float32 with biases. The policy's own
+        methods (``get_distribution``...) are checked by the policy (:meth:`PGActorCriticPolicy.stock_actor`).
+        """
+        if not (
+            type(policy.action_dist) is DiagGaussianDistribution
+            and policy.device.type == "cpu"
+            and _stock_features(policy)
+            and _stock_layers(policy)
+        ):
+            return None
+        params: list[th.Tensor] = []
+
+        def view(param: th.Tensor | None) -> np.ndarray:
+            if param is None or param.dtype != th.float32:
+                raise TypeError
+            params.append(param)
+            return param.detach().numpy()
+
+        try:
+            layers: list[Layer] = [
+                (view(module.weight).T, view(module.bias)) if isinstance(module, nn.Linear) else _ACTIVATIONS[type(module)]
+                for module in policy.mlp_extractor.policy_net
+            ]
+            action_net = policy.action_net
+            assert isinstance(action_net, nn.Linear)  # checked by _stock_layers
+            mean = (view(action_net.weight).T, view(action_net.bias))
+            if policy.state_dependent_std:
+                log_std: tuple[np.ndarray, np.ndarray] | np.ndarray = (
+                    view(policy.log_std_net.weight).T,
+                    view(policy.log_std_net.bias),
+                )
+            else:
+                log_std = view(policy.log_std)
+        except TypeError:  # a layer without bias, or not float32
+            return None
+        return cls(params, layers, mean, log_std, policy._log_std_bounds, policy.action_space.shape)  # type: ignore[arg-type]
+
+    def valid(self) -> bool:
+        """Whether the views still show the parameters (False once a parameter's storage was replaced)."""
+        return all(param.data_ptr() == pointer for param, pointer in zip(self._params, self._pointers, strict=True))
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        features = np.asarray(obs, dtype=np.float32).reshape(len(obs), -1)
+        latent = features
+        for layer in self._layers:
+            latent = latent @ layer[0] + layer[1] if isinstance(layer, tuple) else layer(latent)
+        mean = latent @ self._mean[0] + self._mean[1]
+        if isinstance(self._log_std, tuple):
+            std = np.exp(np.clip(features @ self._log_std[0] + self._log_std[1], self._low, self._high))
+        else:
+            std = np.exp(self._log_std)
+        # torch.distributions.Normal(mean, std).sample() is mean + std * (a standard normal draw of torch's generator)
+        noise = th.randn(mean.shape).numpy()
+        return (mean + std * noise).reshape((-1, *self._action_shape))
