@@ -23,7 +23,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_hopper.callbacks import AUCEvalCallback
+from sb3_hopper.callbacks import EVAL_ENVS, AUCEvalCallback
 from sb3_hopper.common.config import ALGOS, ConfigError, ZooEntry, check_algo, constructor_parameters, load_entry
 from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.sac import BACKENDS
@@ -90,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N timesteps, 0: never (default: 10000)")
     train.add_argument("--eval-episodes", type=_positive_int, default=10, help="episodes per evaluation (default: 10)")
     train.add_argument("--final-eval-episodes", type=_positive_int, default=50, help="final evaluation (default: 50)")
+    train.add_argument(
+        "--eval-envs", type=_positive_int, default=EVAL_ENVS, help=f"evaluation envs stepped at once (default: {EVAL_ENVS})"
+    )
     train.add_argument("--log-interval", type=_positive_int, default=None, help="learn()'s log_interval")
     train.add_argument("--threads", type=_positive_int, default=None, help="torch threads (default: torch's)")
     train.add_argument(
@@ -119,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--eval-freq", type=_positive_int, default=None, help="steps between evaluations (default: 1000)")
     reproduce.add_argument("--eval-episodes", type=_positive_int, default=None, help="episodes an evaluation (default: 20)")
     reproduce.add_argument("--final-episodes", type=_positive_int, default=None, help="episodes for the best weights (50)")
+    reproduce.add_argument(
+        "--eval-envs", type=_positive_int, default=None, help=f"evaluation envs stepped at once (default: {EVAL_ENVS})"
+    )
     reproduce.add_argument("--workers", type=_positive_int, default=None, help="parallel runs (default: the CPU count)")
     reproduce.add_argument("--vec-env", choices=VEC_ENVS, default=None, help="VecEnv backend (default: dummy)")
     reproduce.add_argument("--sac-backend", choices=tuple(BACKENDS), default=None, help="SAC engine (default: sb3)")
@@ -211,7 +217,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     model.set_logger(configure(str(run_dir), formats if args.verbose > 0 else formats[1:]))
 
     callbacks: list[BaseCallback] = entry.make_callbacks()
-    eval_env = entry.make_env(seed=args.seed + 10_000, n_envs=1, training=False)
+    # One env an episode at most: an env without an episode to run would step for nothing
+    eval_env = entry.make_env(seed=args.seed + 10_000, n_envs=min(args.eval_envs, args.eval_episodes), training=False)
     if args.eval_freq > 0:
         callbacks.append(
             AUCEvalCallback(
@@ -254,6 +261,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         "train_seconds": round(train_seconds, 1),
         "fps": round(model.num_timesteps / train_seconds),
         "eval_episodes": args.final_eval_episodes,
+        "eval_envs": args.eval_envs,
         "mean_reward": float(np.mean(rewards)),
         "std_reward": float(np.std(rewards)),
     }
@@ -316,7 +324,7 @@ def _protocol(args: argparse.Namespace) -> Any:
         "seeds": tuple(args.seeds) if args.seeds else protocol.seeds,
         "extra": dict(args.hyperparams),
     }
-    for key in ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "vec_env", "sac_backend"):
+    for key in ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "eval_envs", "vec_env", "sac_backend"):
         if getattr(args, key) is not None:
             changes[key] = getattr(args, key)
     return replace(protocol, **changes)

@@ -61,6 +61,29 @@ class TargetEnv(gym.Env):
         return self._new_target(), reward, self.t >= self.episode_length, False, {}
 
 
+class RandomLengthEnv(gym.Env):
+    """
+    Episodes of a random length, uniform in ``1..max_length`` (drawn at reset from the env's seed), a reward
+    of 1 a step: the return is the length, of mean ``(max_length + 1) / 2``. Evaluating several envs at once
+    and counting the first episodes to end would over-count short ones.
+    """
+
+    def __init__(self, max_length: int = 20):
+        self.max_length = max_length
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.t = self.length = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t, self.length = 0, int(self.np_random.integers(1, self.max_length + 1))
+        return np.zeros(1, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.zeros(1, dtype=np.float32), 1.0, self.t >= self.length, False, {}
+
+
 class InterruptAt:
     """A callback (by import path in a config: ``envs.InterruptAt``) that raises KeyboardInterrupt at a step, as Ctrl-C."""
 

@@ -93,3 +93,36 @@ def test_bad_arguments():
         AUCEvalCallback(TargetEnv(), eval_freq=0)
     with pytest.raises(ValueError, match="n_eval_episodes=0"):
         AUCEvalCallback(TargetEnv(), n_eval_episodes=0)
+
+
+def test_batched_evaluation_counts_every_episode_length_alike():
+    # 20 episodes on 10 envs at once, 41 times or more: each env runs its share to the end, so short episodes are not
+    # over-counted (counting the first 20 episodes to end would give a mean length of about 9.1, not 10.5)
+    from envs import RandomLengthEnv
+
+    model = Reinforce("MlpPolicy", RandomLengthEnv(), seed=0)
+    callback = AUCEvalCallback(
+        make_vec_env(RandomLengthEnv, n_envs=10, seed=3), eval_freq=1, n_eval_episodes=20, eval_at_start=True, verbose=0
+    )
+    model.learn(40, callback=callback)
+    assert len(callback.results) >= 41 and all(len(returns) == 20 for returns in callback.results)
+    returns = np.concatenate(callback.results)
+    # Uniform on 1..20: mean 10.5, std 5.77, so the mean of 820 or more is within 4 standard errors (0.8) of 10.5
+    assert abs(returns.mean() - 10.5) < 0.8
+
+
+def test_batched_and_sequential_evaluations_measure_the_same_returns():
+    # A fixed policy on Hopper (random initial states): the returns of 60 episodes on 1 env and on 10 envs
+    from scipy import stats
+
+    model = Reinforce("MlpPolicy", "Hopper-v4", seed=0)
+    callbacks = {
+        n_envs: AUCEvalCallback("Hopper-v4", n_eval_envs=n_envs, seed=100, n_eval_episodes=60, eval_at_start=True, verbose=0)
+        for n_envs in (1, 10)
+    }
+    model.learn(1, callback=CallbackList(list(callbacks.values())))
+    returns = {n_envs: np.array(callback.results[0]) for n_envs, callback in callbacks.items()}  # both before any update
+    assert len(returns[1]) == len(returns[10]) == 60
+    assert not np.array_equal(np.sort(returns[1]), np.sort(returns[10]))  # other initial states...
+    assert stats.ks_2samp(returns[1], returns[10]).pvalue > 0.05  # ...from the same distribution
+    assert abs(returns[1].mean() - returns[10].mean()) < 3 * returns[1].std() / np.sqrt(60) * np.sqrt(2)

@@ -89,3 +89,21 @@ def test_without_envpool_the_switch_says_how_to_install_it(monkeypatch):
     with pytest.raises(ImportError, match="sb3-hopper\\[envpool\\]") as error:
         make_vec_env("Hopper-v4", vec_env="envpool")
     assert ENVPOOL_INSTALL in str(error.value)
+
+
+def test_batched_evaluation_on_envpool_gives_gymnasiums_returns():
+    # Several envs evaluated at once on EnvPool measure what they measure on gymnasium: with no reset noise,
+    # a deterministic policy gets the very same return in every episode on both
+    from sb3_hopper.callbacks import AUCEvalCallback
+
+    model = Reinforce("MlpPolicy", make_vec_env("Hopper-v4", n_envs=1, seed=0, env_kwargs=SAME_START), seed=0)
+    callbacks = [
+        AUCEvalCallback(make_vec_env("Hopper-v4", n_envs=5, seed=1, vec_env=vec_env, env_kwargs=SAME_START),
+                        n_eval_episodes=12, eval_at_start=True, verbose=0)
+        for vec_env in ("dummy", "envpool")
+    ]  # fmt: skip
+    model.learn(1, callback=callbacks)
+    gymnasium, envpool = (np.array(callback.results[0]) for callback in callbacks)
+    assert len(gymnasium) == len(envpool) == 12
+    np.testing.assert_allclose(envpool, gymnasium[0], rtol=1e-4)
+    np.testing.assert_allclose(gymnasium, gymnasium[0], rtol=1e-4)

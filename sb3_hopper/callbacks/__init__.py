@@ -1,3 +1,3 @@
-from sb3_hopper.callbacks.auc_eval import AUCEvalCallback, curve_auc
+from sb3_hopper.callbacks.auc_eval import EVAL_ENVS, AUCEvalCallback, curve_auc
 
-__all__ = ["AUCEvalCallback", "curve_auc"]
+__all__ = ["EVAL_ENVS", "AUCEvalCallback", "curve_auc"]

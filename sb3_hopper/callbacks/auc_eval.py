@@ -2,6 +2,7 @@
 
 import csv
 import os
+import time
 from typing import Any
 
 import gymnasium as gym
@@ -10,6 +11,11 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize, sync_envs_normalization
+
+# Evaluation envs stepped at once by sb3-hopper's runs (train, reproduce): one policy forward a step for all of
+# them; evaluate_policy gives each env its share of the episodes, so the returns are a sequential evaluation's.
+# bench/eval_cost.py measured the cost of an evaluation for 1, 5, 10 and 20 envs.
+EVAL_ENVS = 10
 
 # numpy.trapz is gone in NumPy 2.4; numpy.trapezoid arrived in 2.0
 _trapezoid = getattr(np, "trapezoid", None) or np.trapz  # type: ignore[attr-defined]
@@ -49,11 +55,16 @@ class AUCEvalCallback(EvalCallback):
     * the curve (timesteps, per-episode returns and lengths) is kept in memory even without ``log_path``
       (``timesteps``, ``results``, ``ep_lengths``, ``auc``), and with ``log_path`` written to
       ``evaluations.npz`` (SB3's keys, plus ``auc`` and ``auc_normalized``) and ``evaluations.csv``;
+    * ``eval_seconds`` adds up the wall-clock time of the evaluations;
     * logs ``eval/mean_reward``, ``eval/std_reward``, ``eval/mean_ep_length``, ``eval/auc`` (the
       trapezoid integral of the mean return over timesteps) and ``eval/auc_normalized`` (that divided by
       the timestep span: the average return over the curve);
     * with ``best_model_save_path``, saves ``best_model.zip`` and, when training uses ``VecNormalize``,
       its statistics as ``best_model_vecnormalize.pkl``;
+    * an ``eval_env`` of several envs is evaluated in one loop, one policy forward for all of them a
+      step (SB3's ``evaluate_policy``, which gives env ``i`` ``(n_eval_episodes + i) // n_envs`` episodes
+      so that short episodes are not over-counted): the returns have the distribution of a sequential
+      evaluation, at a fraction of its cost (``EVAL_ENVS``, the count sb3-hopper's runs use);
     * ``eval_env`` may be an env id (built with ``make_vec_env``, ``n_eval_envs`` copies evaluated in
       parallel; wrapped in a frozen ``VecNormalize`` when training normalizes), so rl_zoo3 configs can
       name it in their ``callback`` list.
@@ -118,6 +129,7 @@ class AUCEvalCallback(EvalCallback):
         self.results: list[list[float]] = []
         self.ep_lengths: list[list[int]] = []
         self._next_eval = eval_freq
+        self.eval_seconds = 0.0  # wall-clock time spent in evaluations
 
     @property
     def auc(self) -> tuple[float, float]:
@@ -146,6 +158,7 @@ class AUCEvalCallback(EvalCallback):
         if self.model.get_vec_normalize_env() is not None:
             sync_envs_normalization(self.training_env, self.eval_env)
         self._is_success_buffer = []
+        start = time.perf_counter()
         episode_rewards, episode_lengths = evaluate_policy(
             self.model,
             self.eval_env,
@@ -156,6 +169,7 @@ class AUCEvalCallback(EvalCallback):
             warn=self.warn,
             callback=self._log_success_callback,
         )
+        self.eval_seconds += time.perf_counter() - start
         assert isinstance(episode_rewards, list) and isinstance(episode_lengths, list)
         self.timesteps.append(self.num_timesteps)
         self.results.append([float(reward) for reward in episode_rewards])

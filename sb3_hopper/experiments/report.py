@@ -41,6 +41,12 @@ def iqm_ci(values: list[float], confidence: float = 0.95, seed: int = 0) -> tupl
     return iqm, float(interval.low), float(interval.high)
 
 
+def _batched(protocol: dict[str, Any]) -> str:
+    """The protocol line's note on batched evaluation (protocols before it evaluated one env at a time)."""
+    n_envs = protocol.get("eval_envs", 1)
+    return f" ({n_envs} envs stepped at once)" if n_envs > 1 else ""
+
+
 def write_table(out: Path) -> str:
     """Write ``results.csv`` (one line a run) and ``table.md`` (the report's format); return the markdown."""
     runs = load_runs(out)
@@ -56,7 +62,7 @@ def write_table(out: Path) -> str:
         f"# Results on {protocol.get('env_id', runs[0]['env'] if runs else '?')}",
         "",
         f"Protocol: {protocol.get('timesteps', '?')} steps a run; evaluation of {protocol.get('eval_episodes', '?')} "
-        f"deterministic episodes every {protocol.get('eval_freq', '?')} steps and at the start; "
+        f"deterministic episodes every {protocol.get('eval_freq', '?')} steps and at the start{_batched(protocol)}; "
         f"performance = the best weights of a run over {protocol.get('final_episodes', '?')} episodes.",
         "",
         "| algorithm | seeds | performance (mean ± std over seeds) | performance IQM [95% CI] "

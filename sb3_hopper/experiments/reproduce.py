@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from sb3_hopper.callbacks.auc_eval import EVAL_ENVS
+
 ENV_ID = "Hopper-v4"
 
 
@@ -68,6 +70,9 @@ class Protocol:
     rows: tuple[str, ...] = tuple(row.name for row in REPORT_ROWS)
     extra: dict[str, Any] = field(default_factory=dict)  # entry overrides for every row (e.g. buffer_size)
     vec_env: str = "dummy"  # the VecEnv backend of every run, training and evaluation (sb3_hopper.common.vec_env)
+    # Evaluation envs stepped at once (one policy forward for all of them a step); SB3's evaluate_policy gives each
+    # env its share of the episodes, so the returns are those of a sequential evaluation (1: one env, one at a time)
+    eval_envs: int = EVAL_ENVS
     sac_backend: str = "sb3"  # the engine of the SAC rows: "sb3" (ReportSAC) or "sbx" (ReportSBXSAC)
     device: str = "cpu"  # the torch device of the models (the Ray backend gives "cuda" to SAC tasks it gives a GPU)
 
@@ -105,14 +110,17 @@ def _entry(row: str, protocol: Protocol) -> Any:
     return replace(entry, vec_env=protocol.vec_env, sac_backend=protocol.sac_backend)
 
 
-def _eval_env(row: str, protocol: Protocol, seed: int) -> Any:
-    """An evaluation env of a row (frozen normalisation when the entry normalizes)."""
+def _eval_env(row: str, protocol: Protocol, seed: int, episodes: int) -> Any:
+    """An evaluation VecEnv of a row for ``episodes`` episodes: ``protocol.eval_envs`` envs from ``seed`` on, or one
+    an episode where there are fewer (an env without an episode to run would step for nothing); frozen
+    normalisation when the entry normalizes."""
     from sb3_hopper.common.vec_env import make_vec_env
 
+    n_envs = min(protocol.eval_envs, episodes)
     entry = _entry(row, protocol)
     if entry is None:
-        return make_vec_env(protocol.env_id, seed=seed, vec_env=protocol.vec_env)
-    return entry.make_env(seed=seed, n_envs=1, training=False)
+        return make_vec_env(protocol.env_id, n_envs=n_envs, seed=seed, vec_env=protocol.vec_env)
+    return entry.make_env(seed=seed, n_envs=n_envs, training=False)
 
 
 def _make_model(row: str, protocol: Protocol, seed: int) -> Any:
@@ -175,7 +183,7 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     work.mkdir(parents=True)
     model = _make_model(row, protocol, seed)
     evaluation = AUCEvalCallback(
-        _eval_env(row, protocol, seed + 10_000),
+        _eval_env(row, protocol, seed + 10_000, protocol.eval_episodes),
         eval_freq=protocol.eval_freq,
         n_eval_episodes=protocol.eval_episodes,
         eval_at_start=True,
@@ -189,7 +197,7 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
 
     # The best weights, evaluated on an env of another seed
     best = type(model).load(work / "best_model.zip", device="cpu")
-    final_env = _eval_env(row, protocol, seed + 20_000)
+    final_env = _eval_env(row, protocol, seed + 20_000, protocol.final_episodes)
     if (work / "best_model_vecnormalize.pkl").is_file():
         from stable_baselines3.common.vec_env import VecNormalize
 
@@ -205,11 +213,13 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
         "performance": float(np.mean(returns)),
         "performance_std": float(np.std(returns)),
         "final_episodes": protocol.final_episodes,
+        "eval_envs": protocol.eval_envs,
         "best_eval_mean": float(evaluation.best_mean_reward),
         "auc": auc,
         "auc_normalized": auc_normalized,
         "evaluations": len(evaluation.timesteps),
         "train_seconds": round(train_seconds, 1),
+        "eval_seconds": round(evaluation.eval_seconds, 1),  # the evaluations' share of train_seconds
     }
     (work / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     shutil.rmtree(final, ignore_errors=True)
