@@ -13,6 +13,11 @@ RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance
                   "best_eval_mean", "auc", "auc_normalized", "evaluations", "train_seconds")  # fmt: skip
 
 
+# The report does not state its AUC's unit; its figures fit numpy.trapz of the mean return over timesteps divided by
+# 1e6 (its 41 for REINFORCE with GAE: an average return of 410 over the first 100k steps, its 79 for SAC: 790)
+AUC_UNIT = 1e6
+
+
 def load_runs(out: Path) -> list[dict[str, Any]]:
     """Every finished run of a results folder (a run's folder appears only once it is complete)."""
     runs = [json.loads(path.read_text()) for path in sorted((out / "runs").glob("*/seed*/result.json"))]
@@ -67,20 +72,21 @@ def write_table(out: Path) -> str:
         "",
         "| algorithm | seeds | performance (mean ± std over seeds) | performance IQM [95% CI] "
         "| sample efficiency: AUC normalized = average return over the curve (mean ± std) "
-        "| AUC, return x steps / 1e3 (mean ± std) | report: performance | report: AUC (unit unstated) |",
+        "| AUC in the report's unit: return x steps / 1e6 (mean ± std) | report: performance "
+        "| report: AUC (unit unstated; return x steps / 1e6 fits it) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, row_runs in by_row.items():
         row = LABELS.get(name)
         performance = [run["performance"] for run in row_runs]
         normalized = [run["auc_normalized"] for run in row_runs]
-        auc = [run["auc"] / 1e3 for run in row_runs]
+        auc = [run["auc"] / AUC_UNIT for run in row_runs]
         iqm, low, high = iqm_ci(performance)
         report = row.report if row is not None else None
         lines.append(
             f"| {row.label if row else name} | {len(row_runs)} | {np.mean(performance):.0f} ± {np.std(performance):.0f} | "
             f"{iqm:.0f} [{low:.0f}, {high:.0f}] | {np.mean(normalized):.0f} ± {np.std(normalized):.0f} | "
-            f"{np.mean(auc):.0f} ± {np.std(auc):.0f} | "
+            f"{np.mean(auc):.1f} ± {np.std(auc):.1f} | "
             + (f"{report[0]:.0f} ± {report[1]:.0f} | {report[2]:.0f} ± {report[3]:.0f} |" if report else "- | - |")
         )
     text = "\n".join(lines) + "\n"
