@@ -1,37 +1,41 @@
 """Leave-one-out ablation of a tuned entry on Hopper-v4: each change of the tuned entry undone alone.
 
-Every variant is the tuned entry (``zoo_configs/<algo>_tuned.yml``) with one key set back to the report's
-value, plus the report's own entry and a few changes that were tried and not adopted. Each variant is a
-``reproduce`` folder (``OUT/<variant>/``: runs, table, curves); ``OUT/ablation.md`` and ``OUT/ablation.csv``
-put them side by side, with the difference from the tuned entry.
+Every variant is the tuned entry (``zoo_configs/<tuned>.yml``) with one key set back to the value of the
+report's entry it derives from (``sb3_hopper.registry``), plus that entry and a few changes that were tried
+and not adopted. Each variant is a ``reproduce`` folder (``OUT/<variant>/``: runs, table, curves);
+``OUT/ablation.md`` and ``OUT/ablation.csv`` put them side by side, with the difference from the tuned entry.
 
-    python bench/ablation.py gae_reinforce --out docs/results/ablation_gae_reinforce_100k
+    python bench/ablation.py gae_reinforce_tuned --out docs/results/ablation_gae_reinforce_100k
 
-All (variant, seed) runs share one pool of ``--workers`` processes; a rerun skips the runs already there.
+All (variant, seed) runs share one pool of ``--workers`` processes (``reproduce``'s ``run_jobs``); a rerun
+skips the runs already there.
 """
 
 import argparse
 import csv
 import json
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from sb3_hopper import registry
+from sb3_hopper.callbacks import EVAL_ENVS
+from sb3_hopper.experiments.protocol import Protocol
 from sb3_hopper.experiments.report import load_runs, write_plot, write_table
-from sb3_hopper.experiments.reproduce import Protocol, _worker, start
+from sb3_hopper.experiments.reproduce import run_jobs, start
 
 # variant name -> (what it changes, the row it trains, its overrides of the row's entry)
 Variant = tuple[str, str, dict[str, Any]]
 
 
-def variants(algo: str) -> dict[str, Variant]:
-    """The variants of ``algo``'s tuned entry: itself, the report, each tuned key undone, changes not adopted."""
-    tuned = f"{algo}_tuned"
-    # The two REINFORCE entries share their keys but the critic's target (the order names the folders: undoN)
+def variants(tuned: str) -> dict[str, Variant]:
+    """The variants of the ``tuned`` entry: itself, the report's entry, each tuned key undone, changes not adopted."""
+    algo = registry.REGISTRY[tuned].derives_from
+    assert algo is not None
+    # The windowed REINFORCE entries share their keys but the critic's target (the order names the folders: undoN)
     gae_undo: dict[str, dict[str, Any]] = {
         "episodes (one env, one episode an update)": {"n_envs": 1, "n_steps": None},
         "no VecNormalize": {"normalize": False},
@@ -42,21 +46,25 @@ def variants(algo: str) -> dict[str, Variant]:
         "80 critic steps an update": {"n_critic_updates": 80},
     }
     undo: dict[str, dict[str, Any]] = {
-        "gae_reinforce": gae_undo,
-        "reinforce": {change: keys for change, keys in gae_undo.items() if "critic_target" not in keys},
-        "one_step_ac": {
+        "gae_reinforce_tuned": gae_undo,
+        "reinforce_nstep_tuned": {change: keys for change, keys in gae_undo.items() if "critic_target" not in keys},
+        "reinforce_tuned": {
+            "one episode an update": {"n_episodes": 1},
+            **{change: keys for change, keys in gae_undo.items() if "critic_target" not in keys and "n_envs" not in keys},
+        },
+        "one_step_ac_tuned": {
             "no VecNormalize": {"normalize": False},
             "no advantage normalisation": {"normalize_advantage": False},
             "no gradient clipping": {"max_grad_norm": None},
             "actor learning rate 3e-4": {"learning_rate": 3e-4},
             "1 critic step an update": {"n_critic_updates": 1},
         },
-        "one_step_ac_online": {
+        "one_step_ac_online_tuned": {
             "one env": {"n_envs": 1},
             "no VecNormalize": {"normalize": False},
             "no gradient clipping": {"max_grad_norm": None},
         },
-    }[algo]
+    }[tuned]
     # Changes tried on top of the tuned entry and not adopted (the issue's list)
     tried = {
         "+ gamma^t factor on the policy step": {"discounted_policy_gradient": True},
@@ -87,18 +95,19 @@ def summary(runs: list[dict[str, Any]]) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("algo", choices=["gae_reinforce", "reinforce", "one_step_ac", "one_step_ac_online"])
+    parser.add_argument("tuned", choices=registry.TUNED_NAMES, help="the tuned entry")
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--timesteps", type=int, default=100_000)
     parser.add_argument("--eval-freq", type=int, default=5000)
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--final-episodes", type=int, default=20)
+    parser.add_argument("--eval-envs", type=int, default=EVAL_ENVS, help="evaluation envs at once (1: as before them)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--only", nargs="+", default=None, help="run these variants only (default: all)")
     args = parser.parse_args(argv)
 
-    table = variants(args.algo)
+    table = variants(args.tuned)
     chosen = {name: table[name] for name in (args.only or table)}
     base = Protocol(
         timesteps=args.timesteps,
@@ -106,21 +115,20 @@ def main(argv: list[str] | None = None) -> int:
         eval_episodes=args.eval_episodes,
         final_episodes=args.final_episodes,
         seeds=tuple(args.seeds),
+        eval_envs=args.eval_envs,
     )
     protocols = {name: replace(base, rows=(row,), extra=overrides) for name, (_, row, overrides) in chosen.items()}
-    # Each variant's folder gets its protocol.json; only its missing runs are submitted
+    # Each variant's folder gets its protocol.json; only its missing runs are run
     jobs = [
-        (row, seed, protocol, str(args.out / name))
+        (row, seed, protocol, args.out / name)
         for name, protocol in protocols.items()
         for row, seed in start(protocol, args.out / name)[0]
     ]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for result in pool.map(_worker, *zip(*jobs, strict=True)) if jobs else ():
-            if "error" in result:
-                status = result["error"]
-            else:
-                status = f"{result['performance']:.0f}, AUC-norm {result['auc_normalized']:.0f}"
-            print(f"{result['row']} seed {result['seed']}: {status}", flush=True)
+    for result in run_jobs(jobs, args.workers):
+        status = (
+            result["error"] if "error" in result else f"{result['performance']:.0f}, AUC-norm {result['auc_normalized']:.0f}"
+        )
+        print(f"{result['row']} seed {result['seed']}: {status}", flush=True)
 
     rows = []
     for name in table:
@@ -137,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         writer.writeheader()
         writer.writerows(rows)
     lines = [
-        f"# Ablation of {args.algo}_tuned on {base.env_id}",
+        f"# Ablation of {args.tuned} on {base.env_id}",
         "",
         f"{args.timesteps} steps a run, seeds {' '.join(map(str, args.seeds))}; evaluation of {args.eval_episodes} "
         f"deterministic episodes every {args.eval_freq} steps and at the start; performance = the best weights over "

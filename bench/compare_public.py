@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sb3_hopper import registry
 from sb3_hopper.experiments.report import load_curve, load_runs
-from sb3_hopper.experiments.reproduce import LABELS
 
 # Public numbers on Hopper (the project's design notes, section 3): normalized AUC at 100k / final return at
 # 100k / final return at 1M. Tianshou: MuJoCo benchmark, Hopper-v3, 10 seeds (sampled actions for the
@@ -28,11 +28,15 @@ PUBLIC = {
     "one_step_ac_online": ("Tianshou A2C (the closest public actor-critic)", 478, 683, 1224),
     "sac_auto": ("Tianshou SAC", 1009, 2614, 3532),
     "sac_fixed": ("Tianshou SAC", 1009, 2614, 3532),
+    # Windows bootstrapped with V at the cut: an n-step actor-critic, not REINFORCE
+    "reinforce_nstep_tuned": ("Tianshou A2C (the closest public n-step actor-critic)", 478, 683, 1224),
 }
 
 
-def base_row(name: str) -> str:
-    return name.removesuffix("_sbx").removesuffix("_tuned")
+def public_row(name: str) -> str:
+    """The key of ``PUBLIC`` for a record: its own, or the report's entry it derives from."""
+    record = registry.REGISTRY.get(name)
+    return name if name in PUBLIC or record is None or record.derives_from is None else record.derives_from
 
 
 def rows_of(folder: Path) -> list[dict]:
@@ -77,9 +81,10 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for folder in args.folders:
         for row in rows_of(folder):
-            label = LABELS[row["row"]].label if row["row"] in LABELS else row["row"]
-            report = LABELS[row["row"]].report if row["row"] in LABELS else None
-            public = PUBLIC.get(base_row(row["row"]))
+            record = registry.REGISTRY.get(row["row"])
+            label = record.label if record is not None else row["row"]
+            report = record.report if record is not None else None
+            public = PUBLIC.get(public_row(row["row"]))
             at_100k = row["timesteps"] < 500_000  # an episode-mode run ends a few steps past its budget
             public_final = (public[2] if at_100k else public[3]) if public else None
             report_cell = f"{report[0]:.0f} ± {report[1]:.0f}" if report else "-"

@@ -8,9 +8,7 @@ sb3-hopper zoo train --algo reinforce --env Hopper-v4 ...   (rl_zoo3's own loop,
 import argparse
 import dataclasses
 import importlib.util
-import json
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -18,20 +16,18 @@ from typing import Any
 import numpy as np
 import torch as th
 import yaml
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_hopper.callbacks import EVAL_ENVS, AUCEvalCallback
-from sb3_hopper.common.config import ALGOS, ConfigError, ZooEntry, check_algo, constructor_parameters, load_entry
+from sb3_hopper import registry
+from sb3_hopper.callbacks import EVAL_ENVS
+from sb3_hopper.common.config import ConfigError
 from sb3_hopper.common.vec_env import VEC_ENVS
+from sb3_hopper.configs import RunOptions, ZooEntry, check_algo, load_entry
+from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
+from sb3_hopper.run import RunSpec, run
 from sb3_hopper.sac import BACKENDS
 
-# log_interval of learn(): on-policy algorithms count updates (episodes, or steps online), SAC episodes;
-# a tuned entry logs as its report entry
-LOG_INTERVAL = {"one_step_ac_online": 5000, "sac_auto": 10, "sac_fixed": 10}
-DEFAULT_LOG_INTERVAL = 100
 RUN_FILES = ("model.zip", "best_model.zip", "evaluations.npz", "evaluations.csv", "config.yml", "progress.csv", "result.json")
 
 
@@ -75,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,reproduce,table,plot,zoo}")
 
     train = commands.add_parser("train", help="train from a config entry, evaluating periodically")
-    train.add_argument("algo", type=_algo_name, metavar="ALGO", help=f"one of: {', '.join(ALGOS)}")
+    train.add_argument("algo", type=_algo_name, metavar="ALGO", help=f"one of: {', '.join(registry.CONFIG_NAMES)}")
     train.add_argument("--env", default="Hopper-v4", help="env id, the config entry (default: Hopper-v4)")
     train.add_argument("--timesteps", type=_positive_int, default=None, help="budget (default: the entry's n_timesteps)")
     train.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
@@ -148,31 +144,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _plain(value: Any) -> Any:
-    """A YAML-safe copy: numbers, strings, lists and dicts as they are, anything else as its repr."""
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    if isinstance(value, (list, tuple)):
-        return [_plain(item) for item in value]
-    if isinstance(value, dict):
-        return {str(key): _plain(item) for key, item in value.items()}
-    return repr(value)
-
-
 def _new_run_dir(log_dir: Path, name: str) -> Path:
-    """A fresh folder: an earlier run of the same name is never overwritten."""
+    """A fresh folder name (made by the run): an earlier run of the same name is never overwritten."""
     run_dir, index = log_dir / name, 1
     while run_dir.exists() and any(run_dir.iterdir()):
         index += 1
         run_dir = log_dir / f"{name}_{index}"
-    run_dir.mkdir(parents=True, exist_ok=True)
     return run_dir
-
-
-def _save(model: Any, env: VecEnv, run_dir: Path) -> None:
-    model.save(run_dir / "model.zip")
-    if isinstance(env, VecNormalize):
-        env.save(str(run_dir / "vecnormalize.pkl"))
 
 
 def _evaluate(model: Any, env: VecEnv, episodes: int, deterministic: bool = True) -> list[float]:
@@ -183,93 +161,44 @@ def _evaluate(model: Any, env: VecEnv, episodes: int, deterministic: bool = True
 
 
 def train(args: argparse.Namespace) -> dict[str, Any]:
-    """``sb3-hopper train``: build from the entry, train, save the run folder, evaluate; return the result."""
+    """``sb3-hopper train``: one run (:func:`sb3_hopper.run.run`) into a fresh folder of ``--log-dir``; return its result."""
     overrides = dict(args.hyperparams)
     if args.n_envs is not None:
         overrides["n_envs"] = args.n_envs
-    entry = load_entry(args.algo, args.env, args.config, overrides)
     if args.envpool_threads is not None and args.vec_env != "envpool":
         raise ConfigError(f"--envpool-threads {args.envpool_threads} needs --vec-env envpool (got --vec-env {args.vec_env})")
-    entry = dataclasses.replace(entry, vec_env=args.vec_env, num_threads=args.envpool_threads, sac_backend=args.sac_backend)
-    n_timesteps = args.timesteps or entry.n_timesteps
     if args.threads is not None:
         th.set_num_threads(args.threads)
-    env = entry.make_env(seed=args.seed)
-    # Built before anything is written: a bad combination fails here, leaving no half-made run folder
-    try:
-        model = entry.make_model(env, seed=args.seed, device=args.device, verbose=args.verbose)
-    except ValueError as error:
-        raise ConfigError(f"{args.algo} entry {args.env!r}: {error}") from error
-
+    spec = RunSpec(
+        algo=args.algo,
+        env_id=args.env,
+        seed=args.seed,
+        timesteps=args.timesteps,
+        config=str(args.config) if args.config is not None else None,
+        overrides=overrides,
+        options=RunOptions(
+            vec_env=args.vec_env, num_threads=args.envpool_threads, engine=args.sac_backend, device=args.device
+        ),
+        eval_freq=args.eval_freq,
+        eval_episodes=args.eval_episodes,
+        final_episodes=args.final_eval_episodes,
+        eval_envs=args.eval_envs,
+        log_interval=args.log_interval,
+    )
     run_dir = _new_run_dir(args.log_dir, f"{args.algo}_{args.env}_seed{args.seed}")
-    # config: the YAML file given with --config, or None for the packaged one (portable across machines)
-    config_file = str(args.config) if args.config is not None else None
-    config = {"algo": args.algo, "env": args.env, "seed": args.seed, "n_timesteps": n_timesteps, "config": config_file}
-    config["vec_env"] = args.vec_env
-    config["sac_backend"] = args.sac_backend
-    config["hyperparams"] = {**entry.raw, "n_timesteps": n_timesteps}
-    # Every constructor argument as the model holds it, defaults included (for the record; not read back)
-    config["resolved"] = {
-        name: _plain(getattr(model, name)) for name in constructor_parameters(type(model)) if hasattr(model, name)
-    }
-    (run_dir / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
     formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
-    model.set_logger(configure(str(run_dir), formats if args.verbose > 0 else formats[1:]))
-
-    callbacks: list[BaseCallback] = entry.make_callbacks()
-    # One env an episode at most: an env without an episode to run would step for nothing
-    eval_env = entry.make_env(seed=args.seed + 10_000, n_envs=min(args.eval_envs, args.eval_episodes), training=False)
-    if args.eval_freq > 0:
-        callbacks.append(
-            AUCEvalCallback(
-                eval_env,
-                eval_freq=args.eval_freq,
-                n_eval_episodes=args.eval_episodes,
-                best_model_save_path=str(run_dir),
-                log_path=str(run_dir),
-                verbose=args.verbose,
-            )
-        )
     progress_bar = not args.no_progress_bar and all(importlib.util.find_spec(name) for name in ("tqdm", "rich"))
-    start = time.perf_counter()
     try:
-        model.learn(
-            n_timesteps,
-            callback=CallbackList(callbacks),
-            log_interval=args.log_interval or LOG_INTERVAL.get(args.algo.removesuffix("_tuned"), DEFAULT_LOG_INTERVAL),
-            progress_bar=progress_bar,
-        )
-    except BaseException as error:  # Ctrl-C, or an error such as a NaN loss: keep what was trained
-        _save(model, env, run_dir)
-        print(
-            f"\n{type(error).__name__} at {model.num_timesteps} steps: model saved to {run_dir / 'model.zip'}", file=sys.stderr
-        )
+        result = run(spec, run_dir, verbose=args.verbose, log_formats=formats if args.verbose > 0 else formats[1:],
+                     progress_bar=progress_bar)  # fmt: skip
+    except BaseException as error:
+        if (run_dir / "model.zip").is_file():  # interrupted or failed during training: what was trained is kept
+            print(f"\n{type(error).__name__}: model saved to {run_dir / 'model.zip'}", file=sys.stderr)
         raise
-    train_seconds = time.perf_counter() - start
-    _save(model, env, run_dir)
-
-    if isinstance(env, VecNormalize) and isinstance(eval_env, VecNormalize):
-        eval_env.obs_rms = env.obs_rms
-    rewards = _evaluate(model, eval_env, args.final_eval_episodes)
-    result = {
-        "algo": args.algo,
-        "env": args.env,
-        "seed": args.seed,
-        "run_dir": str(run_dir),
-        "timesteps": model.num_timesteps,
-        "updates": model._n_updates,
-        "train_seconds": round(train_seconds, 1),
-        "fps": round(model.num_timesteps / train_seconds),
-        "eval_episodes": args.final_eval_episodes,
-        "eval_envs": args.eval_envs,
-        "mean_reward": float(np.mean(rewards)),
-        "std_reward": float(np.std(rewards)),
-    }
-    (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
-    return result
+    return {**result, "run_dir": str(run_dir)}
 
 
-def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, Path]:
+def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, RunOptions, Path]:
     model_path = path if path.suffix == ".zip" else path / "model.zip"
     run_dir = model_path.parent
     if not model_path.is_file():
@@ -280,22 +209,23 @@ def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, Path]:
     config = yaml.safe_load(config_file.read_text())
     hyperparams = {key: value for key, value in config["hyperparams"].items() if key != "n_timesteps"}
     entry = load_entry(config["algo"], config["env"], config["config"], hyperparams)
-    entry = dataclasses.replace(entry, vec_env=config.get("vec_env", "dummy"), sac_backend=config.get("sac_backend", "sb3"))
-    return entry.algo_class.load(model_path, device=device), entry, run_dir
+    options = RunOptions(vec_env=config.get("vec_env", "dummy"), engine=config.get("sac_backend", "sb3"), device=device)
+    return entry.algo_class(options).load(model_path, device=device), entry, options, run_dir
 
 
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """``sb3-hopper evaluate``: mean and std of the return of a saved model, per seed and overall."""
-    model, entry, run_dir = _load_run(args.path, args.device)
+    model, entry, options, run_dir = _load_run(args.path, args.device)
     per_seed = {}
     for seed in args.seeds:
         env: VecEnv
         if (run_dir / "vecnormalize.pkl").is_file():
-            normalized = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), entry.make_env(seed, n_envs=1, normalize=False))
+            raw = entry.make_env(seed, n_envs=1, normalize=False, options=options)
+            normalized = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), raw)
             normalized.training, normalized.norm_reward = False, False
             env = normalized
         else:
-            env = entry.make_env(seed, n_envs=1, training=False)
+            env = entry.make_env(seed, n_envs=1, training=False, options=options)
         per_seed[seed] = _evaluate(model, env, args.episodes, deterministic=not args.stochastic)
     rewards = [reward for seed_rewards in per_seed.values() for reward in seed_rewards]
     return {
@@ -310,14 +240,10 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _protocol(args: argparse.Namespace) -> Any:
-    from dataclasses import replace
-
-    from sb3_hopper.experiments.reproduce import EXTRA_ROWS, QUICK, Protocol, parse_rows
-
     protocol = QUICK if args.quick else Protocol()
     rows = parse_rows(args.rows) if args.rows else protocol.rows
     if args.extra_rows:
-        rows = rows + tuple(row.name for row in EXTRA_ROWS if row.name not in rows)
+        rows = rows + tuple(name for name in EXTRA_ROWS if name not in rows)
     changes = {
         "env_id": args.env,
         "rows": rows,
@@ -327,7 +253,7 @@ def _protocol(args: argparse.Namespace) -> Any:
     for key in ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "eval_envs", "vec_env", "sac_backend"):
         if getattr(args, key) is not None:
             changes[key] = getattr(args, key)
-    return replace(protocol, **changes)
+    return dataclasses.replace(protocol, **changes)
 
 
 def _experiments(command: str, args: argparse.Namespace) -> int:
@@ -383,9 +309,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "train":
             result = train(args)
             print(
-                f"{result['algo']} on {result['env']} (seed {result['seed']}): {result['timesteps']} steps in "
-                f"{result['train_seconds']} s ({result['fps']} steps/s); final evaluation over "
-                f"{result['eval_episodes']} episodes: {result['mean_reward']:.1f} +/- {result['std_reward']:.1f}; "
+                f"{result['row']} on {result['env']} (seed {result['seed']}): {result['timesteps']} steps in "
+                f"{result['train_seconds']} s ({result['fps']} steps/s); {result['weights']} weights evaluated over "
+                f"{result['final_episodes']} episodes: {result['performance']:.1f} +/- {result['performance_std']:.1f}; "
                 f"run saved in {result['run_dir']}"
             )
         else:

@@ -16,7 +16,10 @@ from typing import Any
 
 from torch import nn
 
-from sb3_hopper.common.config import ALGOS, SCHEDULE_KEYS, TUNED_ALGOS, LinearSchedule, config_path
+from sb3_hopper import registry
+from sb3_hopper.common.config import SCHEDULE_KEYS, LinearSchedule
+from sb3_hopper.configs import config_path
+from sb3_hopper.registry import SAC
 
 INSTALL_HINT = 'rl_zoo3 is not installed: pip install "sb3-hopper[zoo]"'
 
@@ -61,19 +64,22 @@ def register() -> None:
     """Make rl_zoo3 aware of our algorithms, samplers and schedule keys (idempotent)."""
     from rl_zoo3 import exp_manager, hyperparams_opt, utils
 
-    utils.ALGOS.update(ALGOS)
+    names = registry.CONFIG_NAMES
+    utils.ALGOS.update({name: registry.REGISTRY[name].algo_class for name in names})
+    # A record's sampler by its key (sb3_hopper.registry.Algo.sampler)
     samplers = {
         "reinforce": _pg_sampler([5, 10, 20, 40, 80], gae=False),
         "gae_reinforce": _pg_sampler([5, 10, 20, 40, 80], gae=True),
         "one_step_ac": _pg_sampler([1, 2, 5, 10], gae=False),
         "one_step_ac_online": _pg_sampler([1, 2, 5], gae=False),
-        "sac_auto": hyperparams_opt.sample_sac_params,
-        "sac_fixed": hyperparams_opt.sample_sac_params,
+        "sac": hyperparams_opt.sample_sac_params,
     }
-    samplers.update({name: samplers[name.removesuffix("_tuned")] for name in TUNED_ALGOS})
-    hyperparams_opt.HYPERPARAMS_SAMPLER.update(samplers)
-    for name in samplers:
-        converter = hyperparams_opt.convert_offpolicy_params if name.startswith("sac") else convert_pg_params
+    for name in names:
+        record = registry.REGISTRY[name]
+        if record.sampler is None:
+            continue
+        hyperparams_opt.HYPERPARAMS_SAMPLER[name] = samplers[record.sampler]
+        converter = hyperparams_opt.convert_offpolicy_params if record.family == SAC else convert_pg_params
         hyperparams_opt.HYPERPARAMS_CONVERTER[name] = converter  # type: ignore[assignment]
 
     manager = exp_manager.ExperimentManager
@@ -96,7 +102,7 @@ def _with_default_config(argv: list[str]) -> list[str]:
     if any(arg in ("--conf-file", "-conf", "--conf") or arg.startswith("--conf-file=") for arg in argv):
         return argv
     algo = next((argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--algo"), None)
-    if algo in ALGOS:
+    if algo in registry.CONFIG_NAMES:
         return [*argv, "--conf-file", str(config_path(algo))]
     return argv
 

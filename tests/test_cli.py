@@ -19,7 +19,8 @@ def test_train_on_hopper_writes_every_file_and_evaluate_reads_them(tmp_path, cap
     run_dir = tmp_path / "gae_reinforce_Hopper-v4_seed0"
     assert {path.name for path in run_dir.iterdir()} >= set(RUN_FILES)
     result = json.loads((run_dir / "result.json").read_text())
-    assert f"{result['mean_reward']:.1f} +/- {result['std_reward']:.1f}" in capsys.readouterr().out
+    assert f"{result['performance']:.1f} +/- {result['performance_std']:.1f}" in capsys.readouterr().out
+    assert result["weights"] == "best" and result["row"] == "gae_reinforce"
     config = yaml.safe_load((run_dir / "config.yml").read_text())
     assert config["hyperparams"]["n_critic_updates"] == 5 and config["hyperparams"]["gae_lambda"] == 0.95
     assert config["resolved"]["n_critic_updates"] == 5 and config["resolved"]["critic_target"] == "monte_carlo"

@@ -7,19 +7,14 @@ import torch as th
 import yaml
 from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
-from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC
-from sb3_hopper.common.config import (
-    ALGOS,
-    REPORT_ALGOS,
-    TUNED_ALGOS,
-    ConfigError,
-    LinearSchedule,
-    config_dir,
-    load_entry,
-    parse_kwargs,
-)
+from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC, registry
+from sb3_hopper.common.config import ConfigError, LinearSchedule, parse_kwargs
+from sb3_hopper.configs import config_dir, config_path, load_entry
+from sb3_hopper.registry import REGISTRY, REPORT_NAMES, SAC, TUNED_NAMES
 
-ENTRIES = [(algo, env_id) for algo in ALGOS for env_id in yaml.safe_load((config_dir() / f"{algo}.yml").read_text())]
+ALGOS = registry.CONFIG_NAMES
+REPORT_ALGOS, TUNED_ALGOS = REPORT_NAMES, TUNED_NAMES
+ENTRIES = [(algo, env_id) for algo in ALGOS for env_id in yaml.safe_load(config_path(algo).read_text())]
 
 
 def test_every_algorithm_has_a_file_with_hopper_and_other_mujoco_entries():
@@ -32,9 +27,9 @@ def test_every_algorithm_has_a_file_with_hopper_and_other_mujoco_entries():
 
 @pytest.mark.parametrize("algo", TUNED_ALGOS)
 def test_tuned_entry_trains_its_report_algorithm_and_differs_from_the_report(algo):
-    report_name = algo.removesuffix("_tuned")
+    report_name = REGISTRY[algo].derives_from
     tuned, report = load_entry(algo, "Hopper-v4"), load_entry(report_name, "Hopper-v4")
-    assert ALGOS[algo] is ALGOS[report_name]
+    assert REGISTRY[algo].algo_class is REGISTRY[report_name].algo_class
     assert tuned.hyperparams.get("online") == report.hyperparams.get("online")  # the same variant
     assert tuned.raw != report.raw
     # Tuned entries normalize; the statistics are part of what the entry trains
@@ -44,9 +39,9 @@ def test_tuned_entry_trains_its_report_algorithm_and_differs_from_the_report(alg
 
 @pytest.mark.parametrize(("algo", "env_id"), ENTRIES)
 def test_entry_loads_and_constructs(algo, env_id):
-    entry = load_entry(algo, env_id, overrides={"buffer_size": 1000} if algo.startswith("sac") else None)
+    entry = load_entry(algo, env_id, overrides={"buffer_size": 1000} if REGISTRY[algo].family == SAC else None)
     model = entry.make_model(seed=0)
-    assert isinstance(model, ALGOS[algo])
+    assert isinstance(model, REGISTRY[algo].algo_class)
     assert model.env.num_envs == entry.n_envs and entry.n_timesteps == 100_000
 
 
@@ -54,7 +49,7 @@ def test_entry_loads_and_constructs(algo, env_id):
 @pytest.mark.parametrize("env_id", ["Hopper-v4", "Hopper-v5"])
 def test_report_entry_matches_the_class_defaults(algo, env_id):
     entry = load_entry(algo, env_id)
-    defaults = inspect.signature(ALGOS[algo]).parameters
+    defaults = inspect.signature(REGISTRY[algo].algo_class).parameters
     for key, value in entry.hyperparams.items():
         if key == "policy_kwargs":
             assert value == {"net_arch": [256, 256]}  # ReportSAC's default
@@ -138,9 +133,9 @@ BAD = {
 @pytest.mark.parametrize("case", BAD)
 def test_bad_config_fails_before_any_env(case, tmp_path, monkeypatch):
     text, env_id, message = BAD[case]
-    import sb3_hopper.common.config as config
+    import sb3_hopper.configs as configs
 
-    monkeypatch.setattr(config, "make_vec_env", lambda *a, **k: pytest.fail("an env was built"))
+    monkeypatch.setattr(configs, "make_vec_env", lambda *a, **k: pytest.fail("an env was built"))
     with pytest.raises(ConfigError, match=message):
         load_entry("reinforce", env_id, write(tmp_path, text))
 
@@ -161,5 +156,26 @@ def test_parse_kwargs_never_executes():
 
 
 def test_classes_in_registry():
-    assert ALGOS["reinforce"] is Reinforce and ALGOS["gae_reinforce"] is GAEReinforce
-    assert ALGOS["one_step_ac_online"] is OneStepActorCritic and ALGOS["sac_fixed"] is ReportSAC
+    assert REGISTRY["reinforce"].algo_class is Reinforce and REGISTRY["gae_reinforce"].algo_class is GAEReinforce
+    assert REGISTRY["one_step_ac_online"].algo_class is OneStepActorCritic
+    assert REGISTRY["sac_fixed"].algo_class is ReportSAC
+
+
+def test_tuned_reinforce_is_monte_carlo_on_complete_episodes():
+    # REINFORCE's defining property: the return of complete episodes, never a window bootstrapped at a cut
+    entry = load_entry("reinforce_tuned", "Hopper-v4")
+    model = entry.make_model(seed=0)
+    assert model.n_steps is None and model.n_episodes == 4 and model.env.num_envs == 1
+    assert "complete episodes" in REGISTRY["reinforce_tuned"].label
+    windowed = load_entry("reinforce_nstep_tuned", "Hopper-v4").make_model(seed=0)
+    assert windowed.n_steps == 32 and "n-step actor-critic" in REGISTRY["reinforce_nstep_tuned"].label
+    assert REGISTRY["reinforce_nstep_tuned"].report is None  # not set beside the report's REINFORCE
+
+
+def test_moved_names_still_reachable_from_common_config():
+    from sb3_hopper.common import config
+
+    with pytest.warns(DeprecationWarning, match="sb3_hopper.configs.load_entry"):
+        assert config.load_entry is load_entry
+    with pytest.raises(AttributeError):
+        config.no_such_name  # noqa: B018

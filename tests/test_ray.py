@@ -39,7 +39,8 @@ def _files(out: Path) -> set[str]:
 
 def _result(out: Path, row: str, seed: int) -> dict:
     result = json.loads((run_dir(out, row, seed) / "result.json").read_text())
-    result.pop("train_seconds")
+    for timing in ("train_seconds", "eval_seconds", "fps"):  # the machine's, not the run's
+        result.pop(timing)
     return result
 
 

@@ -74,14 +74,16 @@ def test_half_written_run_is_never_read_and_is_redone(results, tmp_path):
 
 
 def test_a_failing_run_is_reported_and_the_others_go_on(tmp_path, monkeypatch):
-    original = reproduce_module._make_model
+    import sb3_hopper.run
 
-    def failing(row, protocol, seed):
-        if row == "one_step_ac" and seed == 1:
+    original = sb3_hopper.run.build
+
+    def failing(spec, verbose=0):
+        if spec.algo == "one_step_ac" and spec.seed == 1:
             raise RuntimeError("boom")
-        return original(row, protocol, seed)
+        return original(spec, verbose)
 
-    monkeypatch.setattr(reproduce_module, "_make_model", failing)
+    monkeypatch.setattr(sb3_hopper.run, "build", failing)
     messages = []
     protocol = Protocol(**{**TINY.__dict__, "rows": ("one_step_ac",)})
     runs = reproduce(protocol, tmp_path, workers=1, echo=messages.append)
@@ -148,10 +150,14 @@ def test_tuned_row_and_zoo_key_overrides(tmp_path):
     assert not any("error" in run for run in runs)
     run = tmp_path / "runs" / "gae_reinforce_tuned" / "seed0"
     assert (run / "best_model_vecnormalize.pkl").is_file()
-    assert "REINFORCE with GAE, tuned" in (tmp_path / "table.md").read_text()
-    from sb3_hopper.experiments.reproduce import _make_model
+    assert "REINFORCE with GAE, tuned (8 envs x 8 steps)" in (tmp_path / "table.md").read_text()
+    from sb3_hopper.experiments.protocol import run_spec
+    from sb3_hopper.run import build
 
-    assert _make_model("gae_reinforce_tuned", protocol, seed=0).env.num_envs == 2
-    assert _make_model("gae_reinforce_tuned", Protocol(), seed=0).env.num_envs == 8  # the entry's own
-    report = _make_model("reinforce", Protocol(extra={"normalize": True}), seed=0)
+    def model(row, protocol):
+        return build(run_spec(row, 0, protocol))[2]
+
+    assert model("gae_reinforce_tuned", protocol).env.num_envs == 2
+    assert model("gae_reinforce_tuned", Protocol()).env.num_envs == 8  # the entry's own
+    report = model("reinforce", Protocol(extra={"normalize": True}))
     assert report.get_vec_normalize_env() is not None

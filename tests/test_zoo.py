@@ -4,7 +4,8 @@ import argparse
 
 import pytest
 
-from sb3_hopper.common.config import ALGOS, config_path, load_entry
+from sb3_hopper.configs import config_path, load_entry
+from sb3_hopper.registry import CONFIG_NAMES as ALGOS
 from sb3_hopper.zoo import run_zoo
 
 rl_zoo3 = pytest.importorskip("rl_zoo3")

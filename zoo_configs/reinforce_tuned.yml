@@ -1,16 +1,17 @@
-# Reinforce, tuned for Hopper (sb3-hopper's own settings, not the report's): the report's entry is
-# reinforce.yml. Each key below differs from the report's settings, with the reason. Evidence:
-# docs/results/tuning.md (tuned vs report over 5 seeds; the key-by-key ablation was run for
-# gae_reinforce_tuned, whose changes these share). Tuned on Hopper-v4 only; Hopper-v5 reuses the entry.
+# Reinforce, tuned for Hopper (sb3-hopper's own settings, not the report's) and still REINFORCE: the
+# return of every step is the Monte-Carlo return of its complete episode (episode mode, one env). The
+# report's entry is reinforce.yml; the windowed entry that bootstraps at a cut is reinforce_nstep_tuned.yml.
+# Each key below differs from the report's settings, with the reason; the changes are those of the
+# windowed entry (docs/results/tuning.md), except the rollout unit. Hopper-v5 reuses the entry.
 # Zoo format (rl_zoo3).
 Hopper-v4: &tuned
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
-  # 8 envs x 32 steps an update instead of one episode: 256 transitions, about 390 updates in 100k
-  # steps. The return is Monte-Carlo up to the cut and bootstrapped with V there (early Hopper episodes
-  # are 20-100 steps long, so most returns in a rollout end with their episode).
-  n_envs: 8
-  n_steps: 32
+  # 4 complete episodes an update instead of one: a batch of 4 Monte-Carlo returns per update lowers the
+  # gradient's variance (one env: a VecEnv resets its envs on its own, so only one env keeps every
+  # episode whole). A time-limit truncation still adds gamma * V(terminal observation), as the report's
+  # entry does (handle_timeout_termination): the limit is not a termination of the task.
+  n_episodes: 4
   # Running mean/std of observations and of discounted returns (VecNormalize).
   normalize: true
   # Advantages G - V standardised in each batch: the step size stops depending on the return's scale.
@@ -20,7 +21,7 @@ Hopper-v4: &tuned
   # Actor learning rate 1e-3 (report: 3e-4): advantages are standardised, so a larger step stays stable.
   learning_rate: !!float 1e-3
   critic_learning_rate: !!float 1e-3
-  # 20 critic steps an update (report: 80): fewer steps on a smaller batch.
+  # 20 critic steps an update (report: 80).
   n_critic_updates: 20
   gamma: 0.99
 

@@ -1,52 +1,26 @@
-"""Zoo-format YAML configs: read an entry, check it, and turn it into an env and constructor arguments.
+"""Zoo-format YAML configs, the algorithm-agnostic part: read a file, parse and check values (no code executed).
 
-The files in ``zoo_configs/`` (shipped inside the package as ``sb3_hopper.zoo_configs``) follow
-rl_zoo3's format: one file per algorithm, one entry per env id. This loader reads the keys our users
-rely on and never executes code from a config file: ``policy_kwargs`` and ``normalize`` strings such
-as ``dict(net_arch=[64, 64], activation_fn=nn.Tanh)`` go through a restricted parser that accepts
+The files in ``zoo_configs/`` follow rl_zoo3's format: one file per algorithm, one entry per env id.
+Nothing in a config file is executed: ``policy_kwargs`` and ``normalize`` strings such as
+``dict(net_arch=[64, 64], activation_fn=nn.Tanh)`` go through a restricted parser that accepts
 literals, ``dict(...)`` and a list of known torch classes. ``env_wrapper`` and ``callback`` name
 classes by their import path (``module.Class``), as in rl_zoo3: those modules are imported.
+Reading an entry of a named algorithm is :func:`sb3_hopper.configs.load_entry` (it knows the algorithms);
+``load_entry``, ``ZooEntry``, ``config_path`` and ``config_dir`` are still reachable from here, with a
+DeprecationWarning.
 """
 
 import ast
-import difflib
 import importlib
 import inspect
 import re
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from importlib import resources
+import warnings
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import torch as th
 import yaml
-from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecNormalize
 from torch import nn
-
-from sb3_hopper.common.vec_env import make_vec_env
-from sb3_hopper.one_step_ac import OneStepActorCritic
-from sb3_hopper.reinforce import GAEReinforce, Reinforce
-from sb3_hopper.sac import ReportSAC, sac_class
-
-# Algorithm name (config file name, CLI name, rl_zoo3 name) -> class. The variants of one class
-# (online one-step actor-critic, fixed-alpha SAC) differ by their config entries.
-ALGOS: dict[str, type[BaseAlgorithm]] = {
-    "reinforce": Reinforce,
-    "gae_reinforce": GAEReinforce,
-    "one_step_ac": OneStepActorCritic,
-    "one_step_ac_online": OneStepActorCritic,
-    "sac_auto": ReportSAC,
-    "sac_fixed": ReportSAC,
-}
-# The report's settings (the entries above) stay as published; sb3-hopper's tuned Hopper settings are
-# entries of their own, under the report name + "_tuned" (zoo_configs/*_tuned.yml, docs/results/tuning.md)
-REPORT_ALGOS = tuple(ALGOS)
-TUNED_ALGOS = tuple(f"{name}_tuned" for name in ("reinforce", "gae_reinforce", "one_step_ac", "one_step_ac_online"))
-ALGOS.update({name: ALGOS[name.removesuffix("_tuned")] for name in TUNED_ALGOS})
 
 # Keys of a zoo entry that are not constructor arguments
 ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_wrapper", "callback", "env_kwargs", "frame_stack")
@@ -84,26 +58,6 @@ class LinearSchedule:
 
     def __repr__(self) -> str:
         return f"LinearSchedule({self.initial_value})"
-
-
-def config_dir() -> Path:
-    """The folder of the packaged zoo configs."""
-    return Path(str(resources.files("sb3_hopper.zoo_configs")))
-
-
-def config_path(algo: str) -> Path:
-    """The packaged config file of ``algo``."""
-    check_algo(algo)
-    return config_dir() / f"{algo}.yml"
-
-
-def check_algo(algo: str) -> type[BaseAlgorithm]:
-    """The class of ``algo``, or a ConfigError listing the names (with the closest as a suggestion)."""
-    if algo in ALGOS:
-        return ALGOS[algo]
-    close = difflib.get_close_matches(algo, ALGOS, n=1)
-    hint = f" Did you mean {close[0]!r}?" if close else ""
-    raise ConfigError(f"unknown algorithm {algo!r}: available are {', '.join(ALGOS)}.{hint}")
 
 
 def _dotted_name(node: ast.expr) -> str | None:
@@ -227,86 +181,6 @@ def _check_value(key: str, value: Any, default: Any, where: str) -> Any:
     return value
 
 
-@dataclass
-class ZooEntry:
-    """One checked config entry: how to build the env, the model's constructor arguments, the budget."""
-
-    algo: str
-    env_id: str
-    source: str
-    n_timesteps: int
-    policy: str
-    n_envs: int
-    hyperparams: dict[str, Any]
-    normalize: dict[str, Any] | None = None
-    env_wrapper: list[tuple[Any, dict[str, Any]]] = field(default_factory=list)
-    callback: list[tuple[Any, dict[str, Any]]] = field(default_factory=list)
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-    frame_stack: int | None = None
-    raw: dict[str, Any] = field(default_factory=dict)
-    vec_env: str = "dummy"  # the VecEnv backend (sb3_hopper.common.vec_env.VEC_ENVS); not a YAML key
-    num_threads: int | None = None  # EnvPool's stepping threads (vec_env="envpool" only)
-    sac_backend: str = "sb3"  # the engine of the SAC entries: "sb3" (ReportSAC) or "sbx" (ReportSBXSAC); not a YAML key
-
-    @property
-    def algo_class(self) -> type[BaseAlgorithm]:
-        """The class that trains this entry (a SAC entry: ``ReportSAC``, or ``ReportSBXSAC`` with ``sac_backend="sbx"``)."""
-        if ALGOS[self.algo] is ReportSAC:
-            return sac_class(self.sac_backend)
-        return ALGOS[self.algo]
-
-    def _wrapper(self) -> Callable[[gym.Env], gym.Env] | None:
-        if not self.env_wrapper:
-            return None
-
-        def wrap(env: gym.Env) -> gym.Env:
-            for wrapper_class, kwargs in self.env_wrapper:
-                env = wrapper_class(env, **kwargs)
-            return env
-
-        return wrap
-
-    def make_env(
-        self, seed: int | None = None, n_envs: int | None = None, training: bool = True, normalize: bool = True
-    ) -> VecEnv:
-        """
-        The VecEnv of this entry: wrappers, frame stacking and ``VecNormalize`` as configured, on the
-        entry's ``vec_env`` backend (``"dummy"``, ``"subproc"`` or ``"envpool"``).
-
-        :param seed: seed of the first env
-        :param n_envs: number of envs (default: the entry's)
-        :param training: False for an evaluation env (``VecNormalize`` frozen, rewards not normalised)
-        :param normalize: False to leave out ``VecNormalize`` (to load saved statistics instead)
-        """
-        env: VecEnv = make_vec_env(
-            self.env_id,
-            n_envs=n_envs or self.n_envs,
-            seed=seed,
-            vec_env=self.vec_env,
-            env_kwargs=self.env_kwargs,
-            wrapper_class=self._wrapper(),
-            num_threads=self.num_threads,
-        )
-        if self.frame_stack:
-            env = VecFrameStack(env, self.frame_stack)
-        if self.normalize is not None and normalize:
-            kwargs = dict(self.normalize)
-            if not training:
-                kwargs["norm_reward"] = False
-            env = VecNormalize(env, training=training, **kwargs)
-        return env
-
-    def make_callbacks(self) -> list[BaseCallback]:
-        """The entry's ``callback`` list, built."""
-        return [callback_class(**kwargs) for callback_class, kwargs in self.callback]
-
-    def make_model(self, env: VecEnv | None = None, **kwargs: Any) -> BaseAlgorithm:
-        """Construct the model; ``kwargs`` (seed, device, ...) override the entry."""
-        return self.algo_class(
-            self.policy, env if env is not None else self.make_env(kwargs.get("seed")), **{**self.hyperparams, **kwargs}
-        )
-
-
 def read_config(path: str | Path) -> dict[str, Any]:
     """A zoo-format YAML file as a mapping of env ids to entries, or a ConfigError saying what is wrong with it."""
     path = Path(path)
@@ -321,82 +195,12 @@ def read_config(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def load_entry(
-    algo: str,
-    env_id: str,
-    config: str | Path | None = None,
-    overrides: dict[str, Any] | None = None,
-) -> ZooEntry:
-    """
-    Read and check the entry of ``env_id`` for ``algo``.
+# Names that moved up to sb3_hopper.configs (they know the algorithms): reachable here as before
+_MOVED = ("load_entry", "ZooEntry", "config_path", "config_dir", "check_algo")
 
-    :param algo: algorithm name (a key of ``ALGOS``)
-    :param env_id: Gymnasium env id, the entry's key
-    :param config: a YAML file in zoo format (default: the packaged file of ``algo``)
-    :param overrides: keys that replace or add to the entry (``-p key=value`` on the command line)
-    :return: the checked entry
-    :raises ConfigError: no entry for ``env_id`` (the error lists the entries), an unknown
-        hyperparameter, a string where a number belongs, a malformed ``policy_kwargs``...
-    """
-    cls = check_algo(algo)
-    path = Path(config) if config is not None else config_path(algo)
-    data = read_config(path)
-    if env_id not in data:
-        raise ConfigError(f"no entry for {env_id!r} in {str(path)!r}: available entries are {', '.join(map(str, data))}")
-    raw = dict(data[env_id] or {})
-    raw.update(overrides or {})
-    where = f"{algo} entry {env_id!r} of {str(path)!r}"
 
-    entry = dict(raw)
-    n_timesteps = entry.pop("n_timesteps", None)
-    if n_timesteps is None:
-        raise ConfigError(f"{where}: n_timesteps is missing")
-    try:
-        n_timesteps = int(float(n_timesteps))
-    except (TypeError, ValueError):
-        raise ConfigError(f"{where}: n_timesteps={n_timesteps!r} is not a number") from None
-    n_envs = entry.pop("n_envs", 1)
-    if not isinstance(n_envs, int) or n_envs < 1:
-        raise ConfigError(f"{where}: n_envs={n_envs!r} is invalid: expected an integer >= 1")
-    policy = entry.pop("policy", "MlpPolicy")
-    normalize_value = entry.pop("normalize", False)
-    normalize: dict[str, Any] | None
-    if normalize_value is True:
-        normalize = {}
-    elif normalize_value is False or normalize_value is None:
-        normalize = None
-    else:
-        normalize = parse_kwargs(normalize_value, "normalize")
-    frame_stack = entry.pop("frame_stack", None)
-    env_kwargs = entry.pop("env_kwargs", None) or {}
-    if not isinstance(env_kwargs, dict):
-        raise ConfigError(f"{where}: env_kwargs={env_kwargs!r} is malformed: expected a mapping")
-    env_wrapper = _class_specs(entry.pop("env_wrapper", None), "env_wrapper")
-    callback = _class_specs(entry.pop("callback", None), "callback")
-
-    parameters = constructor_parameters(cls)
-    hyperparams: dict[str, Any] = {}
-    for key, value in entry.items():
-        if key not in parameters:
-            close = difflib.get_close_matches(key, parameters, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ConfigError(f"{where}: unknown hyperparameter {key!r} for {cls.__name__}{hint}")
-        if key == "policy_kwargs":
-            hyperparams[key] = parse_kwargs(value)
-        else:
-            hyperparams[key] = _check_value(key, value, parameters[key].default, where)
-    return ZooEntry(
-        algo=algo,
-        env_id=env_id,
-        source=str(path),
-        n_timesteps=n_timesteps,
-        policy=policy,
-        n_envs=n_envs,
-        hyperparams=hyperparams,
-        normalize=normalize,
-        env_wrapper=env_wrapper,
-        callback=callback,
-        env_kwargs=env_kwargs,
-        frame_stack=frame_stack,
-        raw=raw,
-    )
+def __getattr__(name: str) -> Any:
+    if name in _MOVED:
+        warnings.warn(f"sb3_hopper.common.config.{name} moved to sb3_hopper.configs.{name}", DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module("sb3_hopper.configs"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

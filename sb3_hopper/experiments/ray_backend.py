@@ -13,7 +13,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from sb3_hopper.experiments.reproduce import Protocol, finish, start, train_run
+from sb3_hopper import registry
+from sb3_hopper.experiments.protocol import Protocol
+from sb3_hopper.experiments.reproduce import finish, start, train_run
+from sb3_hopper.registry import SAC
 
 RAY_INSTALL = 'pip install "sb3-hopper[ray]"'
 
@@ -80,7 +83,7 @@ def reproduce_ray(
     task = ray.remote(_run)
     refs: dict[Any, tuple[str, int]] = {}
     for row, seed in todo:
-        sac = row.startswith("sac")
+        sac = registry.REGISTRY[row].family == SAC
         run_protocol = protocol
         if sac and sac_gpus > 0:
             run_protocol = replace(protocol, device="cuda")

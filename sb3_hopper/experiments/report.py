@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from sb3_hopper.experiments.reproduce import LABELS
+from sb3_hopper import registry
+from sb3_hopper.experiments.protocol import run_dir
 
 RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
                   "best_eval_mean", "auc", "auc_normalized", "evaluations", "train_seconds")  # fmt: skip
@@ -21,13 +22,13 @@ AUC_UNIT = 1e6
 def load_runs(out: Path) -> list[dict[str, Any]]:
     """Every finished run of a results folder (a run's folder appears only once it is complete)."""
     runs = [json.loads(path.read_text()) for path in sorted((out / "runs").glob("*/seed*/result.json"))]
-    order = list(LABELS)
+    order = list(registry.REGISTRY)
     return sorted(runs, key=lambda run: (order.index(run["row"]) if run["row"] in order else len(order), run["seed"]))
 
 
 def load_curve(out: Path, row: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """A run's evaluation curve: timesteps and mean return."""
-    data = np.load(out / "runs" / row / f"seed{seed}" / "evaluations.npz")
+    data = np.load(run_dir(out, row, seed) / "evaluations.npz")
     return data["timesteps"].astype(float), data["results"].mean(axis=1)
 
 
@@ -77,7 +78,7 @@ def write_table(out: Path) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, row_runs in by_row.items():
-        row = LABELS.get(name)
+        row = registry.REGISTRY.get(name)
         performance = [run["performance"] for run in row_runs]
         normalized = [run["auc_normalized"] for run in row_runs]
         auc = [run["auc"] / AUC_UNIT for run in row_runs]
@@ -108,7 +109,7 @@ def write_plot(out: Path) -> Path:
         grid = curves[0][0]
         values = np.stack([np.interp(grid, t, y) for t, y in curves])
         mean, std = values.mean(axis=0), values.std(axis=0)
-        label = LABELS[name].label if name in LABELS else name
+        label = registry.REGISTRY[name].label if name in registry.REGISTRY else name
         (line,) = axes.plot(grid, mean, label=f"{label} ({len(curves)} seeds)")
         axes.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
     env = runs[0]["env"] if runs else ""

@@ -1,0 +1,232 @@
+"""Config entries of the algorithms: read a zoo-format entry of a named algorithm and build its env and model.
+
+The files in ``zoo_configs/`` (shipped inside the package as ``sb3_hopper.zoo_configs``) follow rl_zoo3's
+format: one file per algorithm of :mod:`sb3_hopper.registry`, one entry per env id. Values are parsed and
+checked by :mod:`sb3_hopper.common.config` (no code from a config file is executed). The switches of a
+run that are not YAML keys (VecEnv backend, EnvPool threads, SAC engine, torch device) are a
+:class:`RunOptions`, given when the env or the model is built.
+"""
+
+import difflib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecNormalize
+
+from sb3_hopper import registry
+from sb3_hopper.common.config import (
+    ConfigError,
+    _check_value,
+    _class_specs,
+    constructor_parameters,
+    parse_kwargs,
+    read_config,
+)
+from sb3_hopper.common.vec_env import make_vec_env
+from sb3_hopper.registry import Algo
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """
+    How a run executes, apart from what its entry says.
+
+    :param vec_env: the VecEnv backend of its envs (``sb3_hopper.common.vec_env.VEC_ENVS``)
+    :param num_threads: EnvPool's stepping threads (``vec_env="envpool"`` only; None: EnvPool's default)
+    :param engine: the engine of a SAC entry, ``"sb3"`` (``ReportSAC``) or ``"sbx"`` (``ReportSBXSAC``)
+    :param device: the torch device of the model (SB3's ``"auto"``: a GPU where there is one)
+    """
+
+    vec_env: str = "dummy"
+    num_threads: int | None = None
+    engine: str = "sb3"
+    device: str = "auto"
+
+
+def config_dir() -> Path:
+    """The folder of the packaged zoo configs."""
+    return Path(str(resources.files("sb3_hopper.zoo_configs")))
+
+
+def check_algo(algo: str) -> Algo:
+    """The record of ``algo``, or a ConfigError listing the names with a config entry (the closest as a suggestion)."""
+    try:
+        return registry.get(algo, registry.CONFIG_NAMES)
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
+
+
+def config_path(algo: str) -> Path:
+    """The packaged config file of ``algo``."""
+    return config_dir() / f"{check_algo(algo).config}.yml"
+
+
+@dataclass
+class ZooEntry:
+    """One checked config entry: how to build the env, the model's constructor arguments, the budget."""
+
+    algo: str
+    env_id: str
+    source: str
+    n_timesteps: int
+    policy: str
+    n_envs: int
+    hyperparams: dict[str, Any]
+    normalize: dict[str, Any] | None = None
+    env_wrapper: list[tuple[Any, dict[str, Any]]] = field(default_factory=list)
+    callback: list[tuple[Any, dict[str, Any]]] = field(default_factory=list)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    frame_stack: int | None = None
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    def record(self, options: RunOptions = RunOptions()) -> Algo:
+        """The registry's record that runs this entry with ``options`` (a SAC entry: the one of its engine)."""
+        return registry.on_engine(self.algo, options.engine)
+
+    def algo_class(self, options: RunOptions = RunOptions()) -> type[BaseAlgorithm]:
+        """The class that trains this entry (a SAC entry: ``ReportSAC``, or ``ReportSBXSAC`` on the ``"sbx"`` engine)."""
+        return self.record(options).algo_class
+
+    def _wrapper(self) -> Callable[[gym.Env], gym.Env] | None:
+        if not self.env_wrapper:
+            return None
+
+        def wrap(env: gym.Env) -> gym.Env:
+            for wrapper_class, kwargs in self.env_wrapper:
+                env = wrapper_class(env, **kwargs)
+            return env
+
+        return wrap
+
+    def make_env(
+        self,
+        seed: int | None = None,
+        n_envs: int | None = None,
+        training: bool = True,
+        normalize: bool = True,
+        options: RunOptions = RunOptions(),
+    ) -> VecEnv:
+        """
+        The VecEnv of this entry: wrappers, frame stacking and ``VecNormalize`` as configured, on the
+        VecEnv backend of ``options`` (``"dummy"``, ``"subproc"`` or ``"envpool"``).
+
+        :param seed: seed of the first env
+        :param n_envs: number of envs (default: the entry's)
+        :param training: False for an evaluation env (``VecNormalize`` frozen, rewards not normalised)
+        :param normalize: False to leave out ``VecNormalize`` (to load saved statistics instead)
+        :param options: the run's backend and EnvPool threads
+        """
+        env: VecEnv = make_vec_env(
+            self.env_id,
+            n_envs=n_envs or self.n_envs,
+            seed=seed,
+            vec_env=options.vec_env,
+            env_kwargs=self.env_kwargs,
+            wrapper_class=self._wrapper(),
+            num_threads=options.num_threads,
+        )
+        if self.frame_stack:
+            env = VecFrameStack(env, self.frame_stack)
+        if self.normalize is not None and normalize:
+            kwargs = dict(self.normalize)
+            if not training:
+                kwargs["norm_reward"] = False
+            env = VecNormalize(env, training=training, **kwargs)
+        return env
+
+    def make_callbacks(self) -> list[BaseCallback]:
+        """The entry's ``callback`` list, built."""
+        return [callback_class(**kwargs) for callback_class, kwargs in self.callback]
+
+    def make_model(self, env: VecEnv | None = None, options: RunOptions = RunOptions(), **kwargs: Any) -> BaseAlgorithm:
+        """Construct the model on the engine and device of ``options``; ``kwargs`` (seed, verbose, ...) override the entry."""
+        if env is None:
+            env = self.make_env(kwargs.get("seed"), options=options)
+        return self.algo_class(options)(self.policy, env, **{"device": options.device, **self.hyperparams, **kwargs})
+
+
+def load_entry(
+    algo: str,
+    env_id: str,
+    config: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> ZooEntry:
+    """
+    Read and check the entry of ``env_id`` for ``algo``.
+
+    :param algo: algorithm name (a record of :mod:`sb3_hopper.registry` with a config entry)
+    :param env_id: Gymnasium env id, the entry's key
+    :param config: a YAML file in zoo format (default: the packaged file of ``algo``)
+    :param overrides: keys that replace or add to the entry (``-p key=value`` on the command line)
+    :return: the checked entry
+    :raises ConfigError: no entry for ``env_id`` (the error lists the entries), an unknown
+        hyperparameter, a string where a number belongs, a malformed ``policy_kwargs``...
+    """
+    cls = check_algo(algo).algo_class
+    path = Path(config) if config is not None else config_path(algo)
+    data = read_config(path)
+    if env_id not in data:
+        raise ConfigError(f"no entry for {env_id!r} in {str(path)!r}: available entries are {', '.join(map(str, data))}")
+    raw = dict(data[env_id] or {})
+    raw.update(overrides or {})
+    where = f"{algo} entry {env_id!r} of {str(path)!r}"
+
+    entry = dict(raw)
+    n_timesteps = entry.pop("n_timesteps", None)
+    if n_timesteps is None:
+        raise ConfigError(f"{where}: n_timesteps is missing")
+    try:
+        n_timesteps = int(float(n_timesteps))
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where}: n_timesteps={n_timesteps!r} is not a number") from None
+    n_envs = entry.pop("n_envs", 1)
+    if not isinstance(n_envs, int) or n_envs < 1:
+        raise ConfigError(f"{where}: n_envs={n_envs!r} is invalid: expected an integer >= 1")
+    policy = entry.pop("policy", "MlpPolicy")
+    normalize_value = entry.pop("normalize", False)
+    normalize: dict[str, Any] | None
+    if normalize_value is True:
+        normalize = {}
+    elif normalize_value is False or normalize_value is None:
+        normalize = None
+    else:
+        normalize = parse_kwargs(normalize_value, "normalize")
+    frame_stack = entry.pop("frame_stack", None)
+    env_kwargs = entry.pop("env_kwargs", None) or {}
+    if not isinstance(env_kwargs, dict):
+        raise ConfigError(f"{where}: env_kwargs={env_kwargs!r} is malformed: expected a mapping")
+    env_wrapper = _class_specs(entry.pop("env_wrapper", None), "env_wrapper")
+    callback = _class_specs(entry.pop("callback", None), "callback")
+
+    parameters = constructor_parameters(cls)
+    hyperparams: dict[str, Any] = {}
+    for key, value in entry.items():
+        if key not in parameters:
+            close = difflib.get_close_matches(key, parameters, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(f"{where}: unknown hyperparameter {key!r} for {cls.__name__}{hint}")
+        if key == "policy_kwargs":
+            hyperparams[key] = parse_kwargs(value)
+        else:
+            hyperparams[key] = _check_value(key, value, parameters[key].default, where)
+    return ZooEntry(
+        algo=algo,
+        env_id=env_id,
+        source=str(path),
+        n_timesteps=n_timesteps,
+        policy=policy,
+        n_envs=n_envs,
+        hyperparams=hyperparams,
+        normalize=normalize,
+        env_wrapper=env_wrapper,
+        callback=callback,
+        env_kwargs=env_kwargs,
+        frame_stack=frame_stack,
+        raw=raw,
+    )

@@ -1,0 +1,84 @@
+"""The report's protocol and its rows: what one (row, seed) run of ``reproduce`` trains and measures, and where it goes.
+
+For each (row, seed): train for ``timesteps`` with an :class:`~sb3_hopper.callbacks.AUCEvalCallback`
+(``eval_episodes`` deterministic episodes every ``eval_freq`` steps, and once at the start), keep the
+best weights, then evaluate them for ``final_episodes`` episodes on fresh envs: :func:`run_spec` turns
+that into the :class:`~sb3_hopper.run.RunSpec` of the run. A row is a record of :mod:`sb3_hopper.registry`.
+"""
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from sb3_hopper import registry
+from sb3_hopper.callbacks.auc_eval import EVAL_ENVS
+from sb3_hopper.configs import RunOptions
+from sb3_hopper.run import RunSpec, accepted_overrides
+
+ENV_ID = "Hopper-v4"
+
+
+# The rows one can run: every record of the registry on its default engine (SAC on SBX: Protocol.sac_backend)
+ROWS = tuple(name for name, algo in registry.REGISTRY.items() if algo.engine == "sb3")
+# SB3's A2C, PPO and TD3 with their defaults (--extra-rows)
+EXTRA_ROWS = registry.SB3_NAMES
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """The report's protocol: 100k steps, 20 evaluation episodes every 1000 steps, 50 for the best weights, 5 seeds."""
+
+    env_id: str = ENV_ID
+    timesteps: int = 100_000
+    eval_freq: int = 1000
+    eval_episodes: int = 20
+    final_episodes: int = 50
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    rows: tuple[str, ...] = registry.REPORT_NAMES
+    extra: dict[str, Any] = field(default_factory=dict)  # entry overrides for every row (e.g. buffer_size)
+    vec_env: str = "dummy"  # the VecEnv backend of every run, training and evaluation (sb3_hopper.common.vec_env)
+    # Evaluation envs stepped at once (one policy forward for all of them a step); SB3's evaluate_policy gives each
+    # env its share of the episodes, so the returns are those of a sequential evaluation (1: one env, one at a time)
+    eval_envs: int = EVAL_ENVS
+    sac_backend: str = "sb3"  # the engine of the SAC rows: "sb3" (ReportSAC) or "sbx" (ReportSBXSAC)
+    device: str = "cpu"  # the torch device of the models (the Ray backend gives "cuda" to SAC tasks it gives a GPU)
+
+
+# A few minutes here, every file produced
+QUICK = Protocol(timesteps=2000, eval_freq=1000, eval_episodes=2, final_episodes=3, seeds=(0, 1))
+
+
+def run_dir(out: Path, row: str, seed: int) -> Path:
+    """The folder of a finished run."""
+    return out / "runs" / row / f"seed{seed}"
+
+
+def run_spec(row: str, seed: int, protocol: Protocol) -> RunSpec:
+    """The run of one (row, seed) under ``protocol``: the overrides that the row accepts, an evaluation at the start."""
+    return RunSpec(
+        algo=row,
+        env_id=protocol.env_id,
+        seed=seed,
+        timesteps=protocol.timesteps,
+        overrides=accepted_overrides(row, protocol.extra),
+        options=RunOptions(vec_env=protocol.vec_env, engine=protocol.sac_backend, device=protocol.device),
+        eval_freq=protocol.eval_freq,
+        eval_episodes=protocol.eval_episodes,
+        eval_at_start=True,
+        final_episodes=protocol.final_episodes,
+        eval_envs=protocol.eval_envs,
+    )
+
+
+def result_row(row: str, protocol: Protocol) -> str:
+    """The name a row's results go under: a SAC row on the SBX engine gets its engine's record (both fit in one folder)."""
+    return registry.on_engine(row, protocol.sac_backend).name
+
+
+def parse_rows(names: Sequence[str]) -> tuple[str, ...]:
+    """Row names checked against ``ROWS``: a ValueError lists the available ones."""
+    unknown = [name for name in names if name not in ROWS]
+    if unknown:
+        raise ValueError(f"unknown rows {unknown}: available are {', '.join(ROWS)}")
+    return tuple(names)

@@ -1,0 +1,265 @@
+"""One run: an algorithm's env and model built from its entry, trained with periodic evaluation, its best weights scored.
+
+``sb3-hopper train``, ``sb3-hopper reproduce`` (local and Ray) and the bench scripts all go through
+:func:`run`, so a run folder and its ``result.json`` have one format whoever made them:
+
+| file | what |
+|---|---|
+| ``config.yml`` | the algorithm, env, seed, budget, config file, the entry's keys as used, the run options |
+| ``model.zip`` (``vecnormalize.pkl``) | the final model (also written on Ctrl-C or an error during training) |
+| ``best_model.zip`` (``best_model_vecnormalize.pkl``), ``evaluations.npz`` / ``.csv`` | ``AUCEvalCallback`` |
+| ``result.json`` | the run's numbers (:data:`RESULT_KEYS`) |
+
+Evaluation envs: the periodic ones from ``seed + 10_000`` on, the final ones from ``seed + 20_000`` on,
+``eval_envs`` of them at once (one an episode at most).
+"""
+
+import importlib.metadata
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+
+from sb3_hopper import registry
+from sb3_hopper.callbacks.auc_eval import EVAL_ENVS, AUCEvalCallback
+from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_parameters
+from sb3_hopper.common.vec_env import make_vec_env
+from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
+from sb3_hopper.registry import SAC, SB3_BASELINE, Algo
+
+# The keys of result.json, in order
+RESULT_KEYS = (
+    "row",  # the algorithm's registry name (the results row; a SAC run on SBX: NAME_sbx)
+    "env", "seed", "timesteps", "updates", "train_seconds", "eval_seconds", "fps",
+    "weights",  # the weights the final evaluation scored: "best" (best periodic evaluation) or "final"
+    "performance", "performance_std", "final_episodes", "eval_envs",
+    "best_eval_mean", "auc", "auc_normalized", "evaluations", "versions",
+)  # fmt: skip
+_PACKAGES = ("sb3-hopper", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")
+_SBX_PACKAGES = ("sbx-rl", "jax", "flax")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """
+    What one run trains and how it is measured.
+
+    :param algo: the algorithm's name (:mod:`sb3_hopper.registry`; a SAC entry runs on ``options.engine``)
+    :param env_id: the env id, the config entry's key
+    :param seed: the seed of the model and of the training envs
+    :param timesteps: the budget (None: the entry's ``n_timesteps``; an SB3 baseline has no entry: give it)
+    :param config: a zoo-format YAML file (None: the packaged entry)
+    :param overrides: entry keys replaced or added (``-p key=value``)
+    :param options: the VecEnv backend, EnvPool threads, SAC engine and torch device
+    :param eval_freq: timesteps between evaluations (0: none, and the final weights are scored)
+    :param eval_episodes: episodes an evaluation
+    :param eval_at_start: whether to evaluate once before training
+    :param final_episodes: episodes of the final evaluation
+    :param eval_envs: evaluation envs stepped at once (at most one an episode)
+    :param log_interval: ``learn()``'s ``log_interval`` (None: the record's)
+    """
+
+    algo: str
+    env_id: str = "Hopper-v4"
+    seed: int = 0
+    timesteps: int | None = None
+    config: str | None = None
+    overrides: dict[str, Any] = field(default_factory=dict)
+    options: RunOptions = field(default_factory=RunOptions)
+    eval_freq: int = 10_000
+    eval_episodes: int = 10
+    eval_at_start: bool = False
+    final_episodes: int = 50
+    eval_envs: int = EVAL_ENVS
+    log_interval: int | None = None
+
+    @property
+    def record(self) -> Algo:
+        """The registry's record this run trains (a SAC entry: the one of its engine)."""
+        return registry.on_engine(self.algo, self.options.engine)
+
+
+def accepted_overrides(algo: str, overrides: dict[str, Any]) -> dict[str, Any]:
+    """The overrides that ``algo`` accepts (its class's arguments and the zoo keys): ``buffer_size`` leaves REINFORCE alone."""
+    accepted = {*constructor_parameters(registry.REGISTRY[algo].algo_class), *ZOO_KEYS}
+    return {key: value for key, value in overrides.items() if key in accepted}
+
+
+def load_spec_entry(spec: RunSpec) -> ZooEntry | None:
+    """The checked config entry of the run, with its overrides; None for an SB3 baseline (no entry)."""
+    if spec.record.family == SB3_BASELINE:
+        return None
+    return load_entry(spec.algo, spec.env_id, spec.config, spec.overrides)
+
+
+def make_eval_env(spec: RunSpec, entry: ZooEntry | None, seed: int, episodes: int) -> VecEnv:
+    """An evaluation VecEnv for ``episodes`` episodes: ``spec.eval_envs`` envs from ``seed`` on, one an episode at most
+    (an env without an episode to run would step for nothing); frozen normalisation when the entry normalizes."""
+    n_envs = min(spec.eval_envs, episodes)
+    if entry is None:
+        return make_vec_env(spec.env_id, n_envs=n_envs, seed=seed, vec_env=spec.options.vec_env)
+    return entry.make_env(seed=seed, n_envs=n_envs, training=False, options=spec.options)
+
+
+def build(spec: RunSpec, verbose: int = 0) -> tuple[ZooEntry | None, VecEnv, BaseAlgorithm]:
+    """The run's entry, training env and model (a bad combination of arguments fails here, before anything is written)."""
+    entry = load_spec_entry(spec)
+    if entry is None:
+        env = make_vec_env(spec.env_id, seed=spec.seed, vec_env=spec.options.vec_env)
+        cls: Any = spec.record.algo_class  # an SB3 class, with its defaults
+        model = cls("MlpPolicy", env, seed=spec.seed, device=spec.options.device, verbose=verbose)
+        return None, env, model
+    env = entry.make_env(seed=spec.seed, options=spec.options)
+    return entry, env, entry.make_model(env, spec.options, seed=spec.seed, verbose=verbose)
+
+
+def _plain(value: Any) -> Any:
+    """A YAML-safe copy: numbers, strings, lists and dicts as they are, anything else as its repr."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    if isinstance(value, dict):
+        return {str(key): _plain(item) for key, item in value.items()}
+    return repr(value)
+
+
+def versions(record: Algo) -> dict[str, str]:
+    """The versions of the libraries a run of ``record`` depends on (the SBX engine's too)."""
+    names = _PACKAGES + (_SBX_PACKAGES if record.family == SAC and record.engine == "sbx" else ())
+    found = {}
+    for name in names:
+        try:
+            found[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            continue
+    return found
+
+
+def _config_record(spec: RunSpec, entry: ZooEntry | None, model: BaseAlgorithm, timesteps: int) -> dict[str, Any]:
+    config: dict[str, Any] = {"algo": spec.algo, "env": spec.env_id, "seed": spec.seed, "n_timesteps": timesteps}
+    # The YAML file given with --config, or None for the packaged one (portable across machines)
+    config["config"] = spec.config
+    config["vec_env"] = spec.options.vec_env
+    config["sac_backend"] = spec.options.engine
+    config["hyperparams"] = {**(entry.raw if entry is not None else {}), "n_timesteps": timesteps}
+    # Every constructor argument as the model holds it, defaults included (for the record; not read back)
+    config["resolved"] = {
+        name: _plain(getattr(model, name)) for name in constructor_parameters(type(model)) if hasattr(model, name)
+    }
+    return config
+
+
+def save_model(model: BaseAlgorithm, env: VecEnv, folder: Path) -> None:
+    """``model.zip``, and ``vecnormalize.pkl`` when training normalizes."""
+    model.save(folder / "model.zip")
+    if isinstance(env, VecNormalize):
+        env.save(str(folder / "vecnormalize.pkl"))
+
+
+def run(
+    spec: RunSpec,
+    folder: Path,
+    callbacks: Sequence[BaseCallback] = (),
+    verbose: int = 0,
+    log_formats: Sequence[str] = (),
+    progress_bar: bool = False,
+) -> dict[str, Any]:
+    """
+    Build, train and evaluate one run into ``folder`` (made once the model is built); return its result, also written
+    as ``result.json``.
+
+    The final evaluation scores the best weights of the periodic evaluations (``weights="best"``), or the final
+    weights where there was none, on ``final_episodes`` episodes of fresh envs. On Ctrl-C or an error during
+    training the model is saved to ``model.zip`` and the exception goes on.
+
+    :param spec: what to train and how to measure it
+    :param folder: the run folder (made here, after the model is built: a bad argument leaves none behind)
+    :param callbacks: more callbacks for ``learn()`` (the entry's own ``callback`` list comes first)
+    :param verbose: SB3 verbosity of the model and the evaluation callback
+    :param log_formats: formats of the SB3 logger writing into ``folder`` (e.g. ``("stdout", "csv")``; none: SB3's default)
+    :param progress_bar: SB3's progress bar
+    """
+    try:
+        entry, env, model = build(spec, verbose)
+    except ValueError as error:  # raised before anything is written: no half-made run folder
+        raise ConfigError(f"{spec.algo} entry {spec.env_id!r}: {error}") from error
+    timesteps = spec.timesteps or (entry.n_timesteps if entry is not None else None)
+    if timesteps is None:
+        raise ConfigError(f"timesteps=None is invalid for {spec.algo!r}: it has no config entry to take a budget from")
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "config.yml").write_text(yaml.safe_dump(_config_record(spec, entry, model, timesteps), sort_keys=False))
+    if log_formats:
+        model.set_logger(configure(str(folder), list(log_formats)))
+
+    all_callbacks: list[BaseCallback] = entry.make_callbacks() if entry is not None else []
+    evaluation = None
+    if spec.eval_freq > 0:
+        evaluation = AUCEvalCallback(
+            make_eval_env(spec, entry, spec.seed + 10_000, spec.eval_episodes),
+            eval_freq=spec.eval_freq,
+            n_eval_episodes=spec.eval_episodes,
+            eval_at_start=spec.eval_at_start,
+            log_path=str(folder),
+            best_model_save_path=str(folder),
+            verbose=verbose,
+        )
+        all_callbacks.append(evaluation)
+    all_callbacks += callbacks
+    start = time.perf_counter()
+    try:
+        model.learn(
+            timesteps,
+            callback=CallbackList(all_callbacks),
+            log_interval=spec.log_interval or spec.record.log_interval,
+            progress_bar=progress_bar,
+        )
+    except BaseException:  # Ctrl-C, or an error such as a NaN loss: keep what was trained
+        save_model(model, env, folder)
+        raise
+    train_seconds = time.perf_counter() - start
+    save_model(model, env, folder)
+
+    # The best weights (or the final ones), evaluated on fresh envs of a third seed
+    final_env = make_eval_env(spec, entry, spec.seed + 20_000, spec.final_episodes)
+    scored, weights = model, "final"
+    if (folder / "best_model.zip").is_file():
+        scored, weights = type(model).load(folder / "best_model.zip", device=spec.options.device), "best"
+    statistics = folder / ("best_model_vecnormalize.pkl" if weights == "best" else "vecnormalize.pkl")
+    if isinstance(final_env, VecNormalize) and statistics.is_file():
+        final_env = VecNormalize.load(str(statistics), final_env.venv)
+        final_env.training, final_env.norm_reward = False, False
+    returns, _ = evaluate_policy(scored, final_env, n_eval_episodes=spec.final_episodes, return_episode_rewards=True)
+    auc, auc_normalized = evaluation.auc if evaluation is not None else (None, None)
+    result = {
+        "row": spec.record.name,
+        "env": spec.env_id,
+        "seed": spec.seed,
+        "timesteps": int(model.num_timesteps),
+        "updates": int(getattr(model, "_n_updates", 0)),
+        "train_seconds": round(train_seconds, 1),
+        "eval_seconds": round(evaluation.eval_seconds, 1) if evaluation is not None else 0.0,  # part of train_seconds
+        "fps": round(model.num_timesteps / train_seconds),
+        "weights": weights,
+        "performance": float(np.mean(returns)),
+        "performance_std": float(np.std(returns)),
+        "final_episodes": spec.final_episodes,
+        "eval_envs": spec.eval_envs,
+        "best_eval_mean": float(evaluation.best_mean_reward) if evaluation is not None else None,
+        "auc": auc,
+        "auc_normalized": auc_normalized,
+        "evaluations": len(evaluation.timesteps) if evaluation is not None else 0,
+        "versions": versions(spec.record),
+    }
+    (folder / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result

@@ -1,0 +1,95 @@
+"""The layers of docs/architecture.md hold: the foundation imports nothing above it, no module imports in a cycle,
+and names are told apart by the registry, not by string conventions."""
+
+import ast
+from pathlib import Path
+
+import sb3_hopper
+
+PACKAGE = Path(sb3_hopper.__file__).parent
+# A module may import the modules of its layer and of the layers below (a package's __init__ is its layer's)
+LAYERS = {
+    "common": 0,
+    "callbacks": 0,
+    "reinforce": 1,
+    "one_step_ac": 1,
+    "sac": 1,
+    "registry": 2,
+    "configs": 3,
+    "run": 4,
+    "zoo": 4,
+    "experiments": 5,
+    "cli": 6,
+    "__init__": 7,
+}
+
+
+def _modules() -> dict[str, Path]:
+    return {
+        ".".join(("sb3_hopper", *path.relative_to(PACKAGE).with_suffix("").parts)): path
+        for path in PACKAGE.rglob("*.py")
+        if "zoo_configs" not in path.parts
+    }
+
+
+def _nodes(node: ast.AST):
+    """Every node under ``node``, less the blocks of ``if TYPE_CHECKING:`` (annotations only, never run)."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, ast.If) and isinstance(child.test, ast.Name) and child.test.id == "TYPE_CHECKING":
+            continue
+        yield child
+        yield from _nodes(child)
+
+
+def _imports(path: Path) -> set[str]:
+    """The sb3_hopper modules a file imports, at any depth of its code."""
+    found = set()
+    for node in _nodes(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("sb3_hopper"):
+            found.add(node.module)
+            found.update(f"{node.module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names if alias.name.startswith("sb3_hopper"))
+    return found
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    return LAYERS[parts[1] if len(parts) > 1 else "__init__"]
+
+
+def test_no_module_imports_a_higher_layer():
+    modules = _modules()
+    for module, path in modules.items():
+        for imported in _imports(path) & set(modules):
+            assert _layer(imported) <= _layer(module), f"{module} imports {imported}, a higher layer"
+
+
+def test_common_imports_no_algorithm():
+    for module, path in _modules().items():
+        if module.startswith(("sb3_hopper.common", "sb3_hopper.callbacks")):
+            assert all(imported.startswith(("sb3_hopper.common", "sb3_hopper.callbacks")) for imported in _imports(path))
+
+
+def test_no_import_cycle():
+    modules = _modules()
+    graph = {module: sorted(_imports(path) & set(modules) - {module}) for module, path in modules.items()}
+
+    def visit(module: str, stack: tuple[str, ...]) -> None:
+        assert module not in stack, f"import cycle: {' -> '.join((*stack, module))}"
+        for imported in graph[module]:
+            if not imported.startswith(module + "."):  # a package importing its own modules is no cycle
+                visit(imported, (*stack, module))
+
+    for module in graph:
+        visit(module, ())
+
+
+def test_no_name_string_dispatch_outside_the_registry():
+    # Variants are told apart by registry fields, not by the shape of their names
+    patterns = ('removesuffix("_tuned")', 'startswith("sac")', '_tuned"', "getattr(stable_baselines3")
+    for module, path in _modules().items():
+        if module == "sb3_hopper.registry":
+            continue
+        text = path.read_text()
+        assert not [pattern for pattern in patterns if pattern in text], module
