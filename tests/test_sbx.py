@@ -123,3 +123,68 @@ def test_reproduce_keeps_both_engines_apart_in_one_folder(tmp_path):
     assert ReportSBXSAC.load(tmp_path / "runs" / "sac_auto_sbx" / "seed0" / "best_model.zip").backend == "sbx"
     table = (tmp_path / "table.md").read_text()
     assert "| SAC, auto-tuned alpha | 1 |" in table and "| SAC, auto-tuned alpha (SBX engine) | 1 |" in table
+
+
+def _layers_sb3(model):
+    """SB3's SAC: (weight, bias) of the actor's Linear layers and of the first critic's, in order."""
+    from torch import nn
+
+    actor = [module for module in model.actor.modules() if isinstance(module, nn.Linear)]
+    critic = [module for module in model.critic.qf0.modules() if isinstance(module, nn.Linear)]
+    return [(layer.weight.detach().numpy().T, layer.bias.detach().numpy()) for layer in actor + critic]
+
+
+def _layers_sbx(model):
+    """SBX's SAC: (kernel, bias) of the actor's Dense layers and of the first vmapped critic's, in order."""
+    actor = model.policy.actor_state.params["params"]
+    (critics,) = model.policy.qf_state.params["params"].values()
+    layers = [(np.asarray(actor[name]["kernel"]), np.asarray(actor[name]["bias"])) for name in sorted(actor)]
+    layers += [(np.asarray(critics[name]["kernel"][0]), np.asarray(critics[name]["bias"][0])) for name in sorted(critics)]
+    return layers
+
+
+def test_torch_initialisation_matches_sb3s_weight_statistics():
+    sb3 = _layers_sb3(ReportSAC("MlpPolicy", "Hopper-v4", buffer_size=100, seed=0))
+    torch_like = ReportSBXSAC("MlpPolicy", "Hopper-v4", buffer_size=100, seed=0, weight_init="torch")
+    flax = _layers_sbx(ReportSBXSAC("MlpPolicy", "Hopper-v4", buffer_size=100, seed=0))
+    # SBX orders the actor's heads mean then log std, as SB3's mu and log_std
+    for (w_ours, b_ours), (w_sb3, b_sb3) in zip(_layers_sbx(torch_like), sb3, strict=True):
+        assert w_ours.shape == w_sb3.shape and b_ours.shape == b_sb3.shape
+        bound = 1 / np.sqrt(w_ours.shape[0])  # uniform in [-1/sqrt(fan_in), 1/sqrt(fan_in)], weights and biases
+        assert np.abs(w_ours).max() <= bound and np.abs(b_ours).max() <= bound
+        np.testing.assert_allclose(w_ours.std(), w_sb3.std(), rtol=0.15)
+        np.testing.assert_allclose(b_ours.std(), b_sb3.std(), rtol=0.5 if len(b_ours) < 10 else 0.15)
+    # Flax's default is another start: zero biases and larger weights (lecun_normal: std 1/sqrt(fan_in))
+    (w_flax, b_flax), (w_sb3, _) = flax[0], sb3[0]
+    assert not b_flax.any() and w_flax.std() > 1.5 * w_sb3.std()
+    target = torch_like.policy.qf_state.target_params
+    assert all(np.array_equal(a, b) for a, b in zip(*(jax_leaves(tree) for tree in (torch_like.policy.qf_state.params, target))))
+
+
+def jax_leaves(tree):
+    import jax
+
+    return [np.asarray(leaf) for leaf in jax.tree_util.tree_leaves(tree)]
+
+
+def test_torch_initialisation_is_seeded_kept_through_save_load_and_checked(tmp_path):
+    first = ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="torch", **SMALL)
+    again = ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="torch", **SMALL)
+    assert all(np.array_equal(a, b) for a, b in zip(jax_leaves(first.policy.actor_state.params),
+                                                     jax_leaves(again.policy.actor_state.params)))  # fmt: skip
+    first.save(tmp_path / "model")
+    loaded = ReportSBXSAC.load(tmp_path / "model")
+    assert loaded.weight_init == "torch"
+    assert all(np.array_equal(a, b) for a, b in zip(jax_leaves(first.policy.actor_state.params),
+                                                     jax_leaves(loaded.policy.actor_state.params)))  # fmt: skip
+    with pytest.raises(ValueError, match=r"weight_init='xavier' is invalid: accepted values are \('flax', 'torch'\)"):
+        ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="xavier")
+
+
+def test_reproduce_gives_the_sbx_engine_its_own_arguments():
+    from sb3_hopper.experiments.protocol import Protocol, run_spec
+
+    protocol = Protocol(extra={"weight_init": "torch", "n_critic_updates": 5})
+    assert run_spec("sac_auto", 0, replace(protocol, sac_backend="sbx")).overrides == {"weight_init": "torch"}
+    assert run_spec("sac_auto", 0, protocol).overrides == {}  # SB3's SAC has no such argument
+    assert run_spec("gae_reinforce", 0, protocol).overrides == {"n_critic_updates": 5}

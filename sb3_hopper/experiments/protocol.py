@@ -61,7 +61,7 @@ def run_spec(row: str, seed: int, protocol: Protocol) -> RunSpec:
         env_id=protocol.env_id,
         seed=seed,
         timesteps=protocol.timesteps,
-        overrides=accepted_overrides(row, protocol.extra),
+        overrides=accepted_overrides(result_row(row, protocol), protocol.extra),  # its engine's class
         options=RunOptions(vec_env=protocol.vec_env, engine=protocol.sac_backend, device=protocol.device),
         eval_freq=protocol.eval_freq,
         eval_episodes=protocol.eval_episodes,

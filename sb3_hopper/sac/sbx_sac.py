@@ -1,13 +1,46 @@
 """The report's SAC on SBX (Stable-Baselines in JAX): the same preset, a compiled update. Needs the ``jax`` extra."""
 
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv
+
 from sb3_hopper.sac.preset import JAX_INSTALL, ReportPreset
 
 try:
+    import jax.numpy as jnp
     from sbx import SAC as SBXSAC
 except ImportError:
     raise ImportError(f"the SBX engine of the report's SAC needs sbx-rl and JAX: {JAX_INSTALL}") from None
 
-__all__ = ["ReportSBXSAC"]
+__all__ = ["WEIGHT_INITS", "ReportSBXSAC", "torch_like_init"]
+
+# "flax": Flax's Dense default (lecun_normal weights, zero biases); "torch": PyTorch's nn.Linear default, as SB3's SAC
+WEIGHT_INITS = ("flax", "torch")
+
+
+def torch_like_init(params: Any, rng: np.random.Generator) -> Any:
+    """
+    The parameters of Flax ``Dense`` layers drawn as PyTorch's ``nn.Linear`` draws them: weights and biases uniform in
+    ``[-1/sqrt(fan_in), 1/sqrt(fan_in)]`` (``kaiming_uniform_(a=sqrt(5))`` and its bias rule). A layer is a mapping
+    with a ``kernel`` of shape ``(..., fan_in, fan_out)`` and a ``bias`` (leading axes: vmapped critics).
+
+    :param params: a Flax parameter tree
+    :param rng: the generator of the draws
+    :return: the same tree with every layer redrawn
+    """
+    if isinstance(params, dict) and "kernel" in params and "bias" in params:
+        kernel, bias = params["kernel"], params["bias"]
+        bound = 1.0 / np.sqrt(kernel.shape[-2])
+        drawn = {
+            "kernel": jnp.asarray(rng.uniform(-bound, bound, kernel.shape), dtype=kernel.dtype),
+            "bias": jnp.asarray(rng.uniform(-bound, bound, bias.shape), dtype=bias.dtype),
+        }
+        return {**params, **drawn}
+    if isinstance(params, dict):
+        return {key: torch_like_init(value, rng) for key, value in params.items()}
+    return params
 
 
 class ReportSBXSAC(ReportPreset, SBXSAC):
@@ -19,7 +52,10 @@ class ReportSBXSAC(ReportPreset, SBXSAC):
 
     Differences from ``ReportSAC`` a user may meet: ``policy_kwargs`` are SBX's (``net_arch``,
     ``activation_fn`` as a JAX function, ``n_critics``, ...), ``device`` is ignored (JAX picks its
-    own), and ``qf_learning_rate`` can give the critics their own learning rate.
+    own), and ``qf_learning_rate`` can give the critics their own learning rate. The networks start
+    from Flax's default initialisation (lecun_normal weights, zero biases) unless ``weight_init="torch"``
+    draws them as PyTorch's ``nn.Linear`` (and so SB3's SAC) does: the one systematic difference between
+    the two engines' starts (docs/sac_engines.md).
 
     Paper: Haarnoja et al. (2018), "Soft Actor-Critic Algorithms and Applications" (https://arxiv.org/abs/1812.05905)
     Code: SBX (https://github.com/araffin/sbx)
@@ -40,7 +76,23 @@ class ReportSBXSAC(ReportPreset, SBXSAC):
     :param target_entropy: target entropy when learning ``ent_coef`` (``"auto"``: ``-dim(action space)``)
     :param policy_kwargs: additional arguments to be passed to the policy on creation
         (default: ``net_arch=[256, 256]``)
+    :param weight_init: the networks' initialisation, ``"flax"`` (SBX's) or ``"torch"`` (PyTorch's ``nn.Linear``, SB3's)
     :param kwargs: every other argument of SBX's ``SAC``, passed on unchanged
     """
 
     BACKEND = "sbx"
+
+    def __init__(self, policy: str | type[BasePolicy], env: GymEnv | str, *, weight_init: str = "flax", **kwargs: Any):
+        if weight_init not in WEIGHT_INITS:
+            raise ValueError(f"weight_init={weight_init!r} is invalid: accepted values are {WEIGHT_INITS}")
+        self.weight_init = weight_init
+        super().__init__(policy, env, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.weight_init == "torch":
+            rng = np.random.default_rng(self.seed)
+            policy = self.policy
+            policy.actor_state = policy.actor_state.replace(params=torch_like_init(policy.actor_state.params, rng))
+            qf_params = torch_like_init(policy.qf_state.params, rng)
+            policy.qf_state = policy.qf_state.replace(params=qf_params, target_params=qf_params)
