@@ -157,26 +157,27 @@ def test_torch_initialisation_matches_sb3s_weight_statistics():
     # Flax's default is another start: zero biases and larger weights (lecun_normal: std 1/sqrt(fan_in))
     (w_flax, b_flax), (w_sb3, _) = flax[0], sb3[0]
     assert not b_flax.any() and w_flax.std() > 1.5 * w_sb3.std()
-    target = torch_like.policy.qf_state.target_params
-    assert all(np.array_equal(a, b) for a, b in zip(*(jax_leaves(tree) for tree in (torch_like.policy.qf_state.params, target))))
+    assert _same(torch_like.policy.qf_state.params, torch_like.policy.qf_state.target_params)
 
 
-def jax_leaves(tree):
+def _same(tree, other):
+    """Whether two JAX parameter trees hold the same arrays."""
     import jax
 
-    return [np.asarray(leaf) for leaf in jax.tree_util.tree_leaves(tree)]
+    leaves, other_leaves = jax.tree_util.tree_leaves(tree), jax.tree_util.tree_leaves(other)
+    return len(leaves) == len(other_leaves) and all(
+        np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(leaves, other_leaves, strict=True)
+    )
 
 
 def test_torch_initialisation_is_seeded_kept_through_save_load_and_checked(tmp_path):
     first = ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="torch", **SMALL)
     again = ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="torch", **SMALL)
-    assert all(np.array_equal(a, b) for a, b in zip(jax_leaves(first.policy.actor_state.params),
-                                                     jax_leaves(again.policy.actor_state.params)))  # fmt: skip
+    assert _same(first.policy.actor_state.params, again.policy.actor_state.params)
     first.save(tmp_path / "model")
     loaded = ReportSBXSAC.load(tmp_path / "model")
     assert loaded.weight_init == "torch"
-    assert all(np.array_equal(a, b) for a, b in zip(jax_leaves(first.policy.actor_state.params),
-                                                     jax_leaves(loaded.policy.actor_state.params)))  # fmt: skip
+    assert _same(first.policy.actor_state.params, loaded.policy.actor_state.params)
     with pytest.raises(ValueError, match=r"weight_init='xavier' is invalid: accepted values are \('flax', 'torch'\)"):
         ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="xavier")
 
