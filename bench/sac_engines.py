@@ -28,11 +28,10 @@ from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_hopper import ReportSAC
 from sb3_hopper.sac import sac_class
+from sb3_hopper.sac.preset import sb3_sac_arguments
 
-SAC_ARGS: dict[str, Any] = dict(
-    learning_rate=3e-4, buffer_size=1_000_000, learning_starts=500, batch_size=512, tau=0.005, gamma=0.99,
-    train_freq=50, gradient_steps=50, policy_kwargs=dict(net_arch=[256, 256]), seed=0,
-)  # fmt: skip
+# The report's SAC arguments, written once in the preset
+SAC_ARGS: dict[str, Any] = {**sb3_sac_arguments(), "seed": 0}
 
 
 def main() -> None:

@@ -38,14 +38,12 @@ from stable_baselines3.common.vec_env import VecEnv
 import sb3_hopper
 from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC
 from sb3_hopper.common.vec_env import make_vec_env
+from sb3_hopper.sac.preset import sb3_sac_arguments
 
 ENV_ID = "Hopper-v4"
 # The report's SAC arguments; SB3's SAC cannot split start steps from the first update, so ReportSAC
 # gets start_steps=learning_starts: the two then take the same actions and updates (a test checks it)
-SAC_ARGS: dict[str, Any] = dict(
-    learning_rate=3e-4, buffer_size=1_000_000, learning_starts=500, batch_size=512, tau=0.005, gamma=0.99,
-    train_freq=50, gradient_steps=50, policy_kwargs=dict(net_arch=[256, 256]),
-)  # fmt: skip
+SAC_ARGS: dict[str, Any] = sb3_sac_arguments()
 
 
 @dataclass

@@ -22,6 +22,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_hopper import registry
 from sb3_hopper.callbacks import EVAL_ENVS
 from sb3_hopper.common.config import ConfigError
+from sb3_hopper.common.extras import require
 from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.configs import RunOptions, ZooEntry, check_algo, load_entry
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
@@ -258,12 +259,9 @@ def _protocol(args: argparse.Namespace) -> Any:
 
 def _experiments(command: str, args: argparse.Namespace) -> int:
     try:
-        import matplotlib  # noqa: F401
-        import scipy  # noqa: F401
-        import tqdm  # noqa: F401
+        require(("matplotlib", "scipy", "tqdm"), "experiments", f"sb3-hopper {command}")
     except ImportError as error:
-        print(f"{command} needs the experiments extra ({error.name} is missing): pip install \"sb3-hopper[experiments]\"",
-              file=sys.stderr)  # fmt: skip
+        print(error, file=sys.stderr)
         return 2
     from sb3_hopper.experiments.report import write_plot, write_table
     from sb3_hopper.experiments.reproduce import dry_run, reproduce

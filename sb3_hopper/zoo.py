@@ -18,10 +18,11 @@ from torch import nn
 
 from sb3_hopper import registry
 from sb3_hopper.common.config import SCHEDULE_KEYS, LinearSchedule
+from sb3_hopper.common.extras import install_command, require
 from sb3_hopper.configs import config_path
 from sb3_hopper.registry import SAC
 
-INSTALL_HINT = 'rl_zoo3 is not installed: pip install "sb3-hopper[zoo]"'
+INSTALL_HINT = f"sb3-hopper zoo needs rl_zoo3: {install_command('zoo')}"
 
 _NET_ARCH = {"small": [64, 64], "medium": [256, 256]}
 _ACTIVATION = {"tanh": nn.Tanh, "relu": nn.ReLU}
@@ -116,9 +117,9 @@ def run_zoo(command: str, argv: Sequence[str]) -> int:
     :return: the exit status
     """
     try:
-        import rl_zoo3  # noqa: F401
-    except ImportError:
-        print(INSTALL_HINT, file=sys.stderr)
+        require("rl_zoo3", "zoo", "sb3-hopper zoo")
+    except ImportError as error:
+        print(error, file=sys.stderr)
         return 2
     register()
     args = _with_default_config(list(argv)) if command == "train" else list(argv)

@@ -1,6 +1,6 @@
 """Small helpers several test files share."""
 
-import builtins
+import sys
 
 
 def counting_random_actions(model):
@@ -17,12 +17,6 @@ def counting_random_actions(model):
 
 
 def hide_module(monkeypatch, module):
-    """Make ``import module`` fail from now on, as where the package is not installed."""
-    real_import = builtins.__import__
-
-    def without(name, *args, **kwargs):
-        if name == module:
-            raise ImportError(f"No module named {module!r}")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", without)
+    """Make ``import module`` and ``importlib.import_module(module)`` fail from now on, as where the package is not
+    installed (a ``None`` in ``sys.modules`` makes both raise ModuleNotFoundError)."""
+    monkeypatch.setitem(sys.modules, module, None)

@@ -101,3 +101,16 @@ def test_with_start_steps_equal_to_learning_starts_it_is_sb3_sac():
     theirs = SAC("MlpPolicy", "Pendulum-v1", **common).learn(300)
     for (name, a), b in zip(ours.policy.state_dict().items(), theirs.policy.state_dict().values(), strict=True):
         assert th.equal(a, b), name
+
+
+def test_the_presets_arguments_written_once_reach_sb3s_sac():
+    from stable_baselines3 import SAC
+
+    from sb3_hopper.sac.preset import sb3_sac_arguments
+
+    arguments = sb3_sac_arguments()
+    theirs = SAC("MlpPolicy", "Pendulum-v1", **{**arguments, "buffer_size": 100})
+    ours = ReportSAC("MlpPolicy", "Pendulum-v1", buffer_size=100)
+    for name in ("learning_rate", "learning_starts", "batch_size", "tau", "gamma", "gradient_steps", "target_entropy"):
+        assert getattr(theirs, name) == getattr(ours, name), name
+    assert theirs.train_freq == ours.train_freq and theirs.policy.net_args["net_arch"] == ours.policy.net_args["net_arch"]

@@ -9,7 +9,6 @@ import warnings
 
 import torch as th
 from stable_baselines3.common.env_util import make_vec_env
-from torch.nn import functional as F
 
 from sb3_hopper import GAEReinforce
 
@@ -21,11 +20,6 @@ obs, returns = th.randn(2048, 11), th.randn(2048)
 seconds = 0.0
 for _ in range(3):  # the last of three repeats
     start = time.perf_counter()
-    for _ in range(80):
-        loss = F.mse_loss(model.policy.predict_values(obs).flatten(), returns)
-        bool(th.isfinite(loss))
-        model.critic_optimizer.zero_grad()
-        loss.backward()
-        model.critic_optimizer.step()
+    model.fit_critic(obs, returns)  # the report's n_critic_updates=80, as train() runs them
     seconds = time.perf_counter() - start
 print(f"{threads} threads: {seconds * 1e3:.1f} ms per 80 steps, {seconds / 2048 * 1e6:.1f} us per env step")

@@ -393,6 +393,23 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             th.nn.utils.clip_grad_norm_([p for group in optimizer.param_groups for p in group["params"]], self.max_grad_norm)
         optimizer.step()
 
+    def fit_critic(self, observations: th.Tensor, returns: th.Tensor) -> list[th.Tensor]:
+        """
+        The critic's part of an update: ``n_critic_updates`` full-batch gradient steps of its MSE on ``returns``.
+
+        :param observations: the batch's observations
+        :param returns: the critic's regression targets, one per observation
+        :return: the value loss before each step (detached)
+        """
+        value_losses = []
+        for _ in range(self.n_critic_updates):
+            values = self.policy.predict_values(observations).flatten()
+            value_loss = F.mse_loss(values, returns)
+            self._check_finite("value_loss", value_loss)
+            self._optimizer_step(self.critic_optimizer, value_loss)
+            value_losses.append(value_loss.detach())
+        return value_losses
+
     def train(self) -> None:
         """
         Update policy using the currently gathered rollout: one gradient step of the actor on the
@@ -432,14 +449,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self._check_finite("policy_loss", actor_loss)
         self._optimizer_step(self.policy.optimizer, actor_loss)
 
-        # Critic: n_critic_updates full-batch steps of MSE regression on the targets
-        value_losses = []
-        for _ in range(self.n_critic_updates):
-            values = self.policy.predict_values(data.observations).flatten()
-            value_loss = F.mse_loss(values, data.returns)
-            self._check_finite("value_loss", value_loss)
-            self._optimizer_step(self.critic_optimizer, value_loss)
-            value_losses.append(value_loss.detach())
+        value_losses = self.fit_critic(data.observations, data.returns)
 
         self._n_updates += 1
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")

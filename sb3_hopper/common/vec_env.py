@@ -11,16 +11,14 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from sb3_hopper.common.extras import install_command, require
+
 VEC_ENVS: tuple[str, ...] = ("dummy", "subproc", "envpool")
-ENVPOOL_INSTALL = 'pip install "sb3-hopper[envpool]"'
+ENVPOOL_INSTALL = install_command("envpool")
 
 
 def _import_envpool() -> Any:
-    try:
-        import envpool
-    except ImportError:
-        raise ImportError(f"vec_env='envpool' needs the envpool package (Linux x86-64): {ENVPOOL_INSTALL}") from None
-    return envpool
+    return require("envpool", "envpool", "vec_env='envpool' (Linux x86-64)")
 
 
 class EnvPoolVecEnv(VecEnv):

@@ -14,19 +14,16 @@ from pathlib import Path
 from typing import Any
 
 from sb3_hopper import registry
+from sb3_hopper.common.extras import install_command, require
 from sb3_hopper.experiments.protocol import Protocol
 from sb3_hopper.experiments.reproduce import finish, start, train_run
 from sb3_hopper.registry import SAC
 
-RAY_INSTALL = 'pip install "sb3-hopper[ray]"'
+RAY_INSTALL = install_command("ray")
 
 
 def _import_ray() -> Any:
-    try:
-        import ray
-    except ImportError:
-        raise ImportError(f"--backend ray needs Ray: {RAY_INSTALL}") from None
-    return ray
+    return require("ray", "ray", "--backend ray")
 
 
 def _run(run_fn: Callable[..., dict[str, Any]], row: str, seed: int, protocol: Protocol, out: str) -> dict[str, Any]:

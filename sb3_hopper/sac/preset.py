@@ -1,5 +1,6 @@
 """The report's SAC preset, shared by the SB3 engine (``ReportSAC``) and the SBX engine (``ReportSBXSAC``)."""
 
+import inspect
 import json
 import zipfile
 from pathlib import Path
@@ -10,12 +11,16 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_hopper.common.extras import install_command
+
 # The report's fixed entropy temperature
 FIXED_ALPHA = 0.3
+# The report's actor and critic networks
+NET_ARCH = (256, 256)
 
 # The engines of the report's SAC: the name a model records, and the class that loads it
 BACKENDS: dict[str, str] = {"sb3": "sb3_hopper.ReportSAC", "sbx": "sb3_hopper.sac.sbx_sac.ReportSBXSAC"}
-JAX_INSTALL = 'pip install "sb3-hopper[jax]"'
+JAX_INSTALL = install_command("jax")
 
 
 def check_report_arguments(start_steps: Any, learning_starts: Any, ent_coef: Any) -> None:
@@ -53,6 +58,18 @@ def saved_backend(path: Any) -> str | None:
     return None
 
 
+def sb3_sac_arguments() -> dict[str, Any]:
+    """
+    The preset's arguments as SB3's own ``SAC`` takes them (the defaults of :class:`ReportPreset`, the one place they
+    are written): SB3's SAC cannot split the random-action phase from the first update, so ``start_steps`` is left
+    out and ``learning_starts`` ends both; give the preset ``start_steps=learning_starts`` to compare the two.
+    """
+    parameters = inspect.signature(ReportPreset.__init__).parameters
+    names = ("learning_rate", "buffer_size", "learning_starts", "batch_size", "tau", "gamma", "train_freq",
+             "gradient_steps", "ent_coef", "target_entropy")  # fmt: skip
+    return {**{name: parameters[name].default for name in names}, "policy_kwargs": {"net_arch": list(NET_ARCH)}}
+
+
 class ReportPreset:
     """
     The report's SAC arguments as defaults, and the split of the random-action phase
@@ -87,7 +104,7 @@ class ReportPreset:
         check_report_arguments(start_steps, learning_starts, ent_coef)
         self.start_steps = int(start_steps)
         self.backend = self.BACKEND
-        policy_kwargs = {"net_arch": [256, 256], **(policy_kwargs or {})}
+        policy_kwargs = {"net_arch": list(NET_ARCH), **(policy_kwargs or {})}
         super().__init__(  # type: ignore[call-arg]
             policy,
             env,

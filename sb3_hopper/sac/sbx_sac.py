@@ -6,13 +6,14 @@ import numpy as np
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_hopper.sac.preset import JAX_INSTALL, ReportPreset
+from sb3_hopper.common.extras import missing
+from sb3_hopper.sac.preset import ReportPreset
 
 try:
     import jax.numpy as jnp
     from sbx import SAC as SBXSAC
-except ImportError:
-    raise ImportError(f"the SBX engine of the report's SAC needs sbx-rl and JAX: {JAX_INSTALL}") from None
+except ImportError as error:
+    raise missing(error, "jax", "the SBX engine of the report's SAC") from None
 
 __all__ = ["WEIGHT_INITS", "ReportSBXSAC", "torch_like_init"]
 
