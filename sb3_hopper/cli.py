@@ -26,8 +26,12 @@ from sb3_hopper.common.extras import require
 from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.configs import RunOptions, ZooEntry, check_algo, load_entry
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
+from sb3_hopper.experiments.ray_backend import reproduce_ray
+from sb3_hopper.experiments.report import write_plot, write_table
+from sb3_hopper.experiments.reproduce import dry_run, reproduce
 from sb3_hopper.run import RunSpec, run
 from sb3_hopper.sac import BACKENDS
+from sb3_hopper.zoo import run_zoo
 
 RUN_FILES = ("model.zip", "best_model.zip", "evaluations.npz", "evaluations.csv", "config.yml", "progress.csv", "result.json")
 
@@ -263,9 +267,6 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
     except ImportError as error:
         print(error, file=sys.stderr)
         return 2
-    from sb3_hopper.experiments.report import write_plot, write_table
-    from sb3_hopper.experiments.reproduce import dry_run, reproduce
-
     if command == "table":
         print(write_table(args.out))
     elif command == "plot":
@@ -273,8 +274,6 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
     elif args.dry_run:
         dry_run(_protocol(args), args.out, args.workers)
     elif args.backend == "ray":
-        from sb3_hopper.experiments.ray_backend import reproduce_ray
-
         try:
             results = reproduce_ray(
                 _protocol(args), args.out, args.address, args.workers, sac_gpus=args.sac_gpus, max_retries=args.max_retries
@@ -298,8 +297,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "zoo":
-        from sb3_hopper.zoo import run_zoo
-
         return run_zoo(args.zoo_command, args.zoo_args)
     try:
         if args.command in ("reproduce", "table", "plot"):
