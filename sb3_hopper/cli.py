@@ -103,6 +103,11 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--sac-backend", choices=tuple(BACKENDS), default="sb3", help="engine of the SAC entries (default: sb3)"
     )
+    train.add_argument(
+        "--trust", nargs="+", default=[], metavar="PACKAGE",
+        help="packages whose classes the entry's env_wrapper / callback may name, besides SB3, sb3_contrib, rl_zoo3, "
+        "gymnasium and sb3_hopper",
+    )  # fmt: skip
     train.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
     train.add_argument("--verbose", type=int, default=1, help="SB3 verbosity (default: 1)")
 
@@ -189,6 +194,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         final_episodes=args.final_eval_episodes,
         eval_envs=args.eval_envs,
         log_interval=args.log_interval,
+        trusted=tuple(args.trust),
     )
     run_dir = _new_run_dir(args.log_dir, f"{args.algo}_{args.env}_seed{args.seed}")
     formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])

@@ -8,7 +8,7 @@ run that are not YAML keys (VecEnv backend, EnvPool threads, SAC engine, torch d
 """
 
 import difflib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -21,6 +21,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecNormalize
 
 from sb3_hopper import registry
 from sb3_hopper.common.config import (
+    TRUSTED_PACKAGES,
     ConfigError,
     _check_value,
     _class_specs,
@@ -156,6 +157,7 @@ def load_entry(
     env_id: str,
     config: str | Path | None = None,
     overrides: dict[str, Any] | None = None,
+    trusted: Sequence[str] = (),
 ) -> ZooEntry:
     """
     Read and check the entry of ``env_id`` for ``algo``.
@@ -164,6 +166,7 @@ def load_entry(
     :param env_id: Gymnasium env id, the entry's key
     :param config: a YAML file in zoo format (default: the packaged file of ``algo``)
     :param overrides: keys that replace or add to the entry (``-p key=value`` on the command line)
+    :param trusted: packages whose classes ``env_wrapper`` and ``callback`` may name, besides ``TRUSTED_PACKAGES``
     :return: the checked entry
     :raises ConfigError: no entry for ``env_id`` (the error lists the entries), an unknown
         hyperparameter, a string where a number belongs, a malformed ``policy_kwargs``...
@@ -201,8 +204,9 @@ def load_entry(
     env_kwargs = entry.pop("env_kwargs", None) or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"{where}: env_kwargs={env_kwargs!r} is malformed: expected a mapping")
-    env_wrapper = _class_specs(entry.pop("env_wrapper", None), "env_wrapper")
-    callback = _class_specs(entry.pop("callback", None), "callback")
+    trusted_packages = (*TRUSTED_PACKAGES, *trusted)
+    env_wrapper = _class_specs(entry.pop("env_wrapper", None), "env_wrapper", trusted_packages)
+    callback = _class_specs(entry.pop("callback", None), "callback", trusted_packages)
 
     parameters = constructor_parameters(cls)
     hyperparams: dict[str, Any] = {}

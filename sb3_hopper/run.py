@@ -67,6 +67,7 @@ class RunSpec:
     :param final_episodes: episodes of the final evaluation
     :param eval_envs: evaluation envs stepped at once (at most one an episode)
     :param log_interval: ``learn()``'s ``log_interval`` (None: the record's)
+    :param trusted: packages whose classes the entry's ``env_wrapper`` / ``callback`` may name, besides the defaults
     """
 
     algo: str
@@ -82,6 +83,7 @@ class RunSpec:
     final_episodes: int = 50
     eval_envs: int = EVAL_ENVS
     log_interval: int | None = None
+    trusted: tuple[str, ...] = ()
 
     @property
     def record(self) -> Algo:
@@ -99,7 +101,7 @@ def load_spec_entry(spec: RunSpec) -> ZooEntry | None:
     """The checked config entry of the run, with its overrides; None for an SB3 baseline (no entry)."""
     if spec.record.family == SB3_BASELINE:
         return None
-    return load_entry(spec.algo, spec.env_id, spec.config, spec.overrides)
+    return load_entry(spec.algo, spec.env_id, spec.config, spec.overrides, trusted=spec.trusted)
 
 
 def make_eval_env(spec: RunSpec, entry: ZooEntry | None, seed: int, episodes: int) -> VecEnv:

@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
 
 
 class CountingEnv(gym.Env):
@@ -84,16 +85,15 @@ class RandomLengthEnv(gym.Env):
         return np.zeros(1, dtype=np.float32), 1.0, self.t >= self.length, False, {}
 
 
-class InterruptAt:
-    """A callback (by import path in a config: ``envs.InterruptAt``) that raises KeyboardInterrupt at a step, as Ctrl-C."""
+class InterruptAt(BaseCallback):
+    """A callback (by import path in a config: ``envs.InterruptAt``, with ``--trust envs``) that raises
+    KeyboardInterrupt at a step, as Ctrl-C."""
 
-    def __new__(cls, at_step: int = 100):
-        from stable_baselines3.common.callbacks import BaseCallback
+    def __init__(self, at_step: int = 100):
+        super().__init__()
+        self.at_step = at_step
 
-        class _Interrupt(BaseCallback):
-            def _on_step(self) -> bool:
-                if self.num_timesteps >= at_step:
-                    raise KeyboardInterrupt
-                return True
-
-        return _Interrupt()
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.at_step:
+            raise KeyboardInterrupt
+        return True

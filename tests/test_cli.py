@@ -65,7 +65,7 @@ def test_a_second_run_does_not_overwrite_the_first(tmp_path, cartpole_config):
 def test_ctrl_c_saves_the_model(tmp_path, cartpole_config):
     args = ["one_step_ac", "--env", "CartPole-v1", "--config", str(cartpole_config), "--timesteps", "5000"]
     args += ["--eval-freq", "0", "--log-dir", str(tmp_path / "logs"), "--verbose", "0"]
-    args += ["-p", "online=true", "callback=envs.InterruptAt"]
+    args += ["-p", "online=true", "callback=envs.InterruptAt", "--trust", "envs"]
     assert main(["train", *args]) == 130
     model = OneStepActorCritic.load(tmp_path / "logs" / "one_step_ac_CartPole-v1_seed0" / "model.zip")
     assert model.num_timesteps == 100 and model.online

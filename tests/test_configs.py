@@ -126,7 +126,10 @@ BAD = {
     "code in policy_kwargs": ("Hopper-v4:\n  n_timesteps: 100\n  policy_kwargs: \"dict(x=__import__('os').system('true'))\"\n",
                               "Hopper-v4", r"is not allowed in"),
     "missing budget": ("Hopper-v4:\n  policy: MlpPolicy\n", "Hopper-v4", "n_timesteps is missing"),
-    "bad wrapper": ("Hopper-v4:\n  n_timesteps: 100\n  env_wrapper: no_such_module.Wrapper\n", "Hopper-v4", "cannot import"),
+    "untrusted wrapper": ("Hopper-v4:\n  n_timesteps: 100\n  env_wrapper: no_such_module.Wrapper\n", "Hopper-v4",
+                          "not from a trusted package"),
+    "missing wrapper": ("Hopper-v4:\n  n_timesteps: 100\n  env_wrapper: gymnasium.wrappers.NoSuchWrapper\n", "Hopper-v4",
+                        "cannot import"),
 }  # fmt: skip
 
 
@@ -179,3 +182,32 @@ def test_moved_names_still_reachable_from_common_config():
         assert config.load_entry is load_entry
     with pytest.raises(AttributeError):
         config.no_such_name  # noqa: B018
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    ("{os.system: {command: 'touch PWNED'}}", r"'os.system' is not from a trusted package"),
+    ("builtins.eval", r"'builtins.eval' is not from a trusted package"),
+    ("stable_baselines3.common.vec_env.DummyVecEnv", r"is not a stable_baselines3.common.callbacks.BaseCallback subclass"),
+    ("stable_baselines3.common.env_util.make_vec_env", r"is not a stable_baselines3.common.callbacks.BaseCallback subclass"),
+    ("{stable_baselines3.common.callbacks.CheckpointCallback: 5}", r"expected a mapping of keywords"),
+    ("[3]", r"callback=3 is malformed"),
+    ("NoDots", r"is not an import path"),
+])  # fmt: skip
+def test_a_config_names_only_trusted_classes_of_the_right_kind(value, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = write(tmp_path, f"Hopper-v4:\n  n_timesteps: 100\n  callback: {value}\n")
+    with pytest.raises(ConfigError, match=message):
+        load_entry("reinforce", "Hopper-v4", path)
+    assert not (tmp_path / "PWNED").exists()  # nothing was called
+
+
+def test_a_wrapper_must_be_a_gymnasium_wrapper_and_trust_is_explicit(tmp_path):
+    path = write(tmp_path, "Hopper-v4:\n  n_timesteps: 100\n  env_wrapper: gymnasium.make\n")
+    with pytest.raises(ConfigError, match=r"'gymnasium.make' is not a gymnasium.core.Wrapper subclass"):
+        load_entry("reinforce", "Hopper-v4", path)
+    # A test module's callback: refused by default, accepted once its package is trusted
+    path = write(tmp_path, "Hopper-v4:\n  n_timesteps: 100\n  callback: envs.InterruptAt\n")
+    with pytest.raises(ConfigError, match=r"--trust envs"):
+        load_entry("reinforce", "Hopper-v4", path)
+    (callback,) = load_entry("reinforce", "Hopper-v4", path, trusted=["envs"]).make_callbacks()
+    assert type(callback).__name__ == "InterruptAt"

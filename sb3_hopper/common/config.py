@@ -4,7 +4,9 @@ The files in ``zoo_configs/`` follow rl_zoo3's format: one file per algorithm, o
 Nothing in a config file is executed: ``policy_kwargs`` and ``normalize`` strings such as
 ``dict(net_arch=[64, 64], activation_fn=nn.Tanh)`` go through a restricted parser that accepts
 literals, ``dict(...)`` and a list of known torch classes. ``env_wrapper`` and ``callback`` name
-classes by their import path (``module.Class``), as in rl_zoo3: those modules are imported.
+classes by their import path (``module.Class``), as in rl_zoo3: a class is imported only from a trusted
+package (``TRUSTED_PACKAGES``, plus what the user names) and only if it is of the key's kind
+(``CLASS_KINDS``), checked before anything is built.
 Reading an entry of a named algorithm is :func:`sb3_hopper.configs.load_entry` (it knows the algorithms);
 ``load_entry``, ``ZooEntry``, ``config_path`` and ``config_dir`` are still reachable from here, with a
 DeprecationWarning.
@@ -15,11 +17,14 @@ import importlib
 import inspect
 import re
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import torch as th
 import yaml
+from stable_baselines3.common.callbacks import BaseCallback
 from torch import nn
 
 # Keys of a zoo entry that are not constructor arguments
@@ -41,6 +46,11 @@ _ALLOWED_NAMES.update(
     }
 )
 _CLASS_KEYS = ("activation_fn", "optimizer_class")
+
+# The packages whose classes a config may name by import path (env_wrapper, callback) unless the user trusts more
+TRUSTED_PACKAGES = ("stable_baselines3", "sb3_contrib", "rl_zoo3", "gymnasium", "sb3_hopper")
+# The kind of class each import-path key accepts
+CLASS_KINDS: dict[str, type] = {"env_wrapper": gym.Wrapper, "callback": BaseCallback}
 
 
 class ConfigError(ValueError):
@@ -120,28 +130,44 @@ def parse_kwargs(text: str | dict[str, Any], key: str = "policy_kwargs") -> dict
     return value
 
 
-def _import_class(path: str, key: str) -> Any:
-    module_name, _, class_name = path.rpartition(".")
-    if not module_name:
+def _import_class(path: Any, key: str, trusted: Sequence[str]) -> type:
+    """The class at ``path``, imported only from a trusted package and only if it is of the kind ``key`` accepts."""
+    kind = CLASS_KINDS[key]
+    module_name, _, class_name = path.rpartition(".") if isinstance(path, str) else ("", "", "")
+    if not module_name or not class_name:
         raise ConfigError(f"{key}: {path!r} is not an import path such as 'module.Class'")
+    package = module_name.split(".")[0]
+    if package not in trusted:
+        raise ConfigError(
+            f"{key}: {path!r} is not from a trusted package: accepted are {', '.join(trusted)} "
+            f"(to trust another, name it: --trust {package} on the command line, trusted=[{package!r}] in load_entry)"
+        )
     try:
-        return getattr(importlib.import_module(module_name), class_name)
+        found = getattr(importlib.import_module(module_name), class_name)
     except (ImportError, AttributeError) as error:
         raise ConfigError(f"{key}: cannot import {path!r} ({error})") from None
+    if not (isinstance(found, type) and issubclass(found, kind)):
+        raise ConfigError(f"{key}: {path!r} is not a {kind.__module__}.{kind.__qualname__} subclass: accepted are those only")
+    return found
 
 
-def _class_specs(value: Any, key: str) -> list[tuple[Any, dict[str, Any]]]:
-    """rl_zoo3's wrapper/callback syntax: a path, a {path: kwargs} mapping, or a list of them."""
+def _class_specs(value: Any, key: str, trusted: Sequence[str] = TRUSTED_PACKAGES) -> list[tuple[type, dict[str, Any]]]:
+    """
+    rl_zoo3's wrapper/callback syntax: a path, a {path: kwargs} mapping, or a list of them. Every class is checked
+    (a trusted package, the key's kind: ``CLASS_KINDS``) before any is built: a config file is data.
+    """
     if value is None:
         return []
     items = value if isinstance(value, list) else [value]
-    specs: list[tuple[Any, dict[str, Any]]] = []
+    specs: list[tuple[type, dict[str, Any]]] = []
     for item in items:
         if isinstance(item, str):
-            specs.append((_import_class(item, key), {}))
+            specs.append((_import_class(item, key, trusted), {}))
         elif isinstance(item, dict) and len(item) == 1:
             ((path, kwargs),) = item.items()
-            specs.append((_import_class(path, key), dict(kwargs or {})))
+            if kwargs is not None and not isinstance(kwargs, dict):
+                raise ConfigError(f"{key}: the arguments of {path!r} are {kwargs!r}: expected a mapping of keywords")
+            specs.append((_import_class(path, key, trusted), dict(kwargs or {})))
         else:
             raise ConfigError(f"{key}={item!r} is malformed: expected 'module.Class' or {{'module.Class': {{kwargs}}}}")
     return specs
