@@ -126,3 +126,11 @@ def test_batched_and_sequential_evaluations_measure_the_same_returns():
     assert not np.array_equal(np.sort(returns[1]), np.sort(returns[10]))  # other initial states...
     assert stats.ks_2samp(returns[1], returns[10]).pvalue > 0.05  # ...from the same distribution
     assert abs(returns[1].mean() - returns[10].mean()) < 3 * returns[1].std() / np.sqrt(60) * np.sqrt(2)
+
+
+def test_an_eval_env_of_other_spaces_fails_at_the_start_of_training():
+    model = Reinforce("MlpPolicy", "Pendulum-v1", seed=0)
+    callback = AUCEvalCallback("Hopper-v4", eval_freq=10_000, verbose=0)
+    with pytest.raises(ValueError, match=r"eval_env's observation space Box.* is not the model's Box"):
+        model.learn(10, callback=callback)
+    assert model.num_timesteps == 0

@@ -114,3 +114,39 @@ def test_the_presets_arguments_written_once_reach_sb3s_sac():
     for name in ("learning_rate", "learning_starts", "batch_size", "tau", "gamma", "gradient_steps", "target_entropy"):
         assert getattr(theirs, name) == getattr(ours, name), name
     assert theirs.train_freq == ours.train_freq and theirs.policy.net_args["net_arch"] == ours.policy.net_args["net_arch"]
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"gamma": 1.5}, r"gamma=1.5 is out of range: accepted values are in \(0.0, 1.0\]"),
+    ({"tau": 5}, r"tau=5 is out of range"),
+    ({"learning_rate": -1e-3}, r"learning_rate=-0.001 is invalid"),
+    ({"batch_size": 0}, r"batch_size=0 is invalid: expected an integer >= 1"),
+    ({"buffer_size": 2.5}, r"buffer_size=2.5 is invalid"),
+    ({"gradient_steps": 0}, r"gradient_steps=0 is invalid"),
+])  # fmt: skip
+def test_bad_arguments_are_refused_before_any_env(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ReportSAC("MlpPolicy", "NoSuchEnv-v0", **kwargs)  # refused before the env id is even looked up
+
+
+def test_a_discrete_action_space_is_a_sentence():
+    with pytest.raises(ValueError, match=r"action space Discrete\(2\) is not supported by ReportSAC: accepted is a Box"):
+        ReportSAC("MlpPolicy", "CartPole-v1", buffer_size=100)
+
+
+def test_a_non_finite_update_stops_training_and_keeps_the_finite_parameters(tmp_path):
+    from sb3_hopper import NonFiniteLossError
+
+    model = ReportSAC("MlpPolicy", "Pendulum-v1", buffer_size=1000, start_steps=10, learning_starts=10, train_freq=5,
+                      gradient_steps=1, batch_size=8, seed=0)  # fmt: skip
+    model.learn(20)
+    finite = {name: value.clone() for name, value in model.policy.state_dict().items()}
+    model.learning_rate = float("inf")  # the next update's steps are infinite
+    model.lr_schedule = lambda _: float("inf")
+    with pytest.raises(NonFiniteLossError, match="became non-finite"):
+        model.learn(20, reset_num_timesteps=False)
+    assert model._finite()
+    for name, value in model.policy.state_dict().items():
+        assert th.equal(value, finite[name]), name  # the parameters of before the failing update
+    model.save(tmp_path / "model")
+    assert all(th.isfinite(p).all() for p in ReportSAC.load(tmp_path / "model").policy.parameters())

@@ -189,3 +189,26 @@ def test_reproduce_gives_the_sbx_engine_its_own_arguments():
     assert run_spec("sac_auto", 0, replace(protocol, sac_backend="sbx")).overrides == {"weight_init": "torch"}
     assert run_spec("sac_auto", 0, protocol).overrides == {}  # SB3's SAC has no such argument
     assert run_spec("gae_reinforce", 0, protocol).overrides == {"n_critic_updates": 5}
+
+
+def test_a_non_finite_update_on_sbx_stops_and_keeps_the_finite_parameters(monkeypatch):
+    import jax
+    from sbx import SAC as SBXSAC
+
+    from sb3_hopper import NonFiniteLossError
+
+    model = ReportSBXSAC("MlpPolicy", "Pendulum-v1", buffer_size=1000, start_steps=10, learning_starts=10, train_freq=5,
+                         gradient_steps=1, **SMALL)  # fmt: skip
+    model.learn(20)
+    before = model.policy.actor_state.params
+    real_train = SBXSAC.train
+
+    def corrupting(self, gradient_steps, batch_size):
+        real_train(self, gradient_steps, batch_size)
+        nan = jax.tree_util.tree_map(lambda leaf: leaf * float("nan"), self.policy.actor_state.params)
+        self.policy.actor_state = self.policy.actor_state.replace(params=nan)
+
+    monkeypatch.setattr(SBXSAC, "train", corrupting)
+    with pytest.raises(NonFiniteLossError, match="became non-finite"):
+        model.learn(20, reset_num_timesteps=False)
+    assert model._finite() and _same(model.policy.actor_state.params, before)

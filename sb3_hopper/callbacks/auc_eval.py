@@ -137,6 +137,14 @@ class AUCEvalCallback(EvalCallback):
         return curve_auc(self.timesteps, [np.mean(returns) for returns in self.results])
 
     def _init_callback(self) -> None:
+        # A mismatch fails here, at the start of training, not at the first evaluation
+        for name in ("observation_space", "action_space"):
+            theirs, ours = getattr(self.eval_env, name), getattr(self.model, name)
+            if theirs != ours:
+                raise ValueError(
+                    f"eval_env's {name.replace('_', ' ')} {theirs} is not the model's {ours}: evaluate on envs like "
+                    "the training env"
+                )
         if self.model.get_vec_normalize_env() is not None and not isinstance(self.eval_env, VecNormalize):
             # Training normalizes: evaluate through frozen statistics, synced before each evaluation
             self.eval_env = VecNormalize(self.eval_env, training=False, norm_reward=False)

@@ -15,6 +15,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from torch.nn import functional as F
 
 from sb3_hopper.common.buffers import CRITIC_TARGETS, CriticTarget, PGRolloutBuffer
+from sb3_hopper.common.checks import check_count, check_range, check_schedule
 from sb3_hopper.common.policies import PGActorCriticPolicy
 
 SelfPolicyGradientAlgorithm = TypeVar("SelfPolicyGradientAlgorithm", bound="PolicyGradientAlgorithm")
@@ -33,24 +34,6 @@ def _listens(callback: BaseCallback) -> bool:
     if isinstance(callback, CallbackList):
         return any(_listens(child) for child in callback.callbacks)
     return not (isinstance(callback, ConvertCallback) and callback.callback is None)
-
-
-def _check_schedule(name: str, value: float | Schedule) -> None:
-    start = value(1.0) if callable(value) else value
-    if not (isinstance(start, (int, float)) and math.isfinite(start) and start > 0):
-        raise ValueError(f"{name}={start!r} is invalid: expected a positive finite number (or a schedule starting at one)")
-
-
-def _check_range(name: str, value: float, low: float, high: float, low_open: bool) -> None:
-    numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if not (numeric and (low < value if low_open else low <= value) and value <= high):
-        interval = f"{'(' if low_open else '['}{low}, {high}]"
-        raise ValueError(f"{name}={value!r} is out of range: accepted values are in {interval}")
-
-
-def _check_count(name: str, value: int | None) -> None:
-    if value is not None and not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1):
-        raise ValueError(f"{name}={value!r} is invalid: expected an integer >= 1")
 
 
 class PolicyGradientAlgorithm(OnPolicyAlgorithm):
@@ -133,13 +116,13 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         _init_setup_model: bool = True,
     ):
         # Fail on a bad hyperparameter before an environment is built
-        _check_schedule("learning_rate", learning_rate)
-        _check_schedule("critic_learning_rate", critic_learning_rate)
-        _check_range("gamma", gamma, 0.0, 1.0, low_open=True)
-        _check_range("gae_lambda", gae_lambda, 0.0, 1.0, low_open=False)
-        _check_count("n_steps", n_steps)
-        _check_count("n_episodes", n_episodes)
-        _check_count("n_critic_updates", n_critic_updates)
+        check_schedule("learning_rate", learning_rate)
+        check_schedule("critic_learning_rate", critic_learning_rate)
+        check_range("gamma", gamma, 0.0, 1.0, low_open=True)
+        check_range("gae_lambda", gae_lambda, 0.0, 1.0, low_open=False)
+        check_count("n_steps", n_steps)
+        check_count("n_episodes", n_episodes)
+        check_count("n_critic_updates", n_critic_updates)
         if n_steps is not None and n_episodes is not None:
             raise ValueError(
                 f"n_steps={n_steps} and n_episodes={n_episodes} are both set: give n_steps (fixed-steps mode) "

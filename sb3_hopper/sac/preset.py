@@ -11,7 +11,9 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_hopper.common.checks import check_count, check_range, check_schedule
 from sb3_hopper.common.extras import install_command
+from sb3_hopper.common.pg_algorithm import NonFiniteLossError
 
 # The report's fixed entropy temperature
 FIXED_ALPHA = 0.3
@@ -23,8 +25,18 @@ BACKENDS: dict[str, str] = {"sb3": "sb3_hopper.ReportSAC", "sbx": "sb3_hopper.sa
 JAX_INSTALL = install_command("jax")
 
 
-def check_report_arguments(start_steps: Any, learning_starts: Any, ent_coef: Any) -> None:
-    """Raise a ValueError naming the argument when one of the preset's own arguments is invalid."""
+def check_report_arguments(start_steps: Any, learning_starts: Any, ent_coef: Any, **arguments: Any) -> None:
+    """Raise a ValueError naming the argument when one of the preset's arguments is invalid (the on-policy classes'
+    checks: learning rate, gamma and tau in (0, 1], counts >= 1)."""
+    check_schedule("learning_rate", arguments["learning_rate"])
+    check_range("gamma", arguments["gamma"], 0.0, 1.0, low_open=True)
+    check_range("tau", arguments["tau"], 0.0, 1.0, low_open=True)
+    for name in ("buffer_size", "batch_size"):
+        check_count(name, arguments[name])
+    gradient_steps = arguments["gradient_steps"]
+    if not (isinstance(gradient_steps, (int, np.integer)) and not isinstance(gradient_steps, bool) and
+            (gradient_steps >= 1 or gradient_steps == -1)):  # fmt: skip
+        raise ValueError(f"gradient_steps={gradient_steps!r} is invalid: expected an integer >= 1, or -1 (as many as steps)")
     if not (isinstance(start_steps, (int, np.integer)) and not isinstance(start_steps, bool) and start_steps >= 0):
         raise ValueError(f"start_steps={start_steps!r} is invalid: expected an integer >= 0")
     if not (isinstance(learning_starts, (int, np.integer)) and learning_starts >= 0):
@@ -81,6 +93,7 @@ class ReportPreset:
     BACKEND: ClassVar[str]
     start_steps: int
     backend: str
+    num_timesteps: int
 
     def __init__(
         self,
@@ -101,27 +114,68 @@ class ReportPreset:
         _init_setup_model: bool = True,
         **kwargs: Any,
     ):
-        check_report_arguments(start_steps, learning_starts, ent_coef)
+        check_report_arguments(
+            start_steps, learning_starts, ent_coef, learning_rate=learning_rate, gamma=gamma, tau=tau,
+            buffer_size=buffer_size, batch_size=batch_size, gradient_steps=gradient_steps,
+        )  # fmt: skip
         self.start_steps = int(start_steps)
         self.backend = self.BACKEND
         policy_kwargs = {"net_arch": list(NET_ARCH), **(policy_kwargs or {})}
-        super().__init__(  # type: ignore[call-arg]
-            policy,
-            env,
-            learning_rate=learning_rate,
-            buffer_size=buffer_size,
-            learning_starts=int(learning_starts),
-            batch_size=batch_size,
-            tau=tau,
-            gamma=gamma,
-            train_freq=train_freq,
-            gradient_steps=gradient_steps,
-            ent_coef=ent_coef,
-            target_entropy=target_entropy,
-            policy_kwargs=policy_kwargs,
-            _init_setup_model=_init_setup_model,
-            **kwargs,
-        )
+        try:
+            super().__init__(  # type: ignore[call-arg]
+                policy,
+                env,
+                learning_rate=learning_rate,
+                buffer_size=buffer_size,
+                learning_starts=int(learning_starts),
+                batch_size=batch_size,
+                tau=tau,
+                gamma=gamma,
+                train_freq=train_freq,
+                gradient_steps=gradient_steps,
+                ent_coef=ent_coef,
+                target_entropy=target_entropy,
+                policy_kwargs=policy_kwargs,
+                _init_setup_model=_init_setup_model,
+                **kwargs,
+            )
+        except AssertionError as error:  # SB3's check of the action space: a sentence, not an assert
+            if "action spaces" not in str(error):
+                raise
+            raise ValueError(
+                f"action space {getattr(self, 'action_space', None)} is not supported by {type(self).__name__}: "
+                "accepted is a Box"
+            ) from None
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        """
+        The engine's update, then a check of the networks: where a parameter became NaN or infinite, the parameters
+        of before the update are put back and ``NonFiniteLossError`` stops training (so no model with non-finite
+        weights is saved).
+
+        :param gradient_steps: gradient steps of this update
+        :param batch_size: minibatch size of each step
+        """
+        snapshot = self._snapshot()
+        super().train(gradient_steps, batch_size)  # type: ignore[misc]
+        if not self._finite():
+            self._restore(snapshot)
+            raise NonFiniteLossError(
+                f"the SAC networks became non-finite in the update at timestep {self.num_timesteps}: training "
+                "stopped, the parameters of before that update are kept"
+            )
+
+    def _snapshot(self) -> Any:
+        """The parameters to put back if an update makes them non-finite (the engine's own)."""
+        raise NotImplementedError
+
+    def _restore(self, snapshot: Any) -> None:
+        """Put back the parameters of ``_snapshot``."""
+        raise NotImplementedError
+
+    def _finite(self) -> bool:
+        """Whether every parameter (actor, critics, targets, entropy coefficient) is finite."""
+        raise NotImplementedError
 
     def _sample_action(
         self,

@@ -1,3 +1,6 @@
+from typing import Any
+
+import torch as th
 from stable_baselines3 import SAC
 
 from sb3_hopper.sac.preset import FIXED_ALPHA, ReportPreset
@@ -47,3 +50,26 @@ class ReportSAC(ReportPreset, SAC):
     # The arguments and the start-steps split are ReportPreset's, shared with the SBX engine's class
 
     BACKEND = "sb3"
+
+    def _log_ent_coef(self) -> th.Tensor | None:
+        """The learned log temperature (None with a fixed ``ent_coef``)."""
+        log_ent_coef = getattr(self, "log_ent_coef", None)
+        return log_ent_coef if isinstance(log_ent_coef, th.Tensor) else None
+
+    def _snapshot(self) -> Any:
+        log_ent_coef = self._log_ent_coef()
+        state = {name: value.clone() for name, value in self.policy.state_dict().items()}
+        return state, None if log_ent_coef is None else log_ent_coef.detach().clone()
+
+    def _restore(self, snapshot: Any) -> None:
+        state, saved = snapshot
+        self.policy.load_state_dict(state)
+        log_ent_coef = self._log_ent_coef()
+        if log_ent_coef is not None and saved is not None:
+            with th.no_grad():
+                log_ent_coef.copy_(saved)
+
+    def _finite(self) -> bool:
+        log_ent_coef = self._log_ent_coef()
+        tensors = [*self.policy.parameters(), *([] if log_ent_coef is None else [log_ent_coef])]
+        return all(bool(th.isfinite(tensor).all()) for tensor in tensors)

@@ -10,6 +10,7 @@ from sb3_hopper.common.extras import missing
 from sb3_hopper.sac.preset import ReportPreset
 
 try:
+    import jax
     import jax.numpy as jnp
     from sbx import SAC as SBXSAC
 except ImportError as error:
@@ -88,6 +89,18 @@ class ReportSBXSAC(ReportPreset, SBXSAC):
             raise ValueError(f"weight_init={weight_init!r} is invalid: accepted values are {WEIGHT_INITS}")
         self.weight_init = weight_init
         super().__init__(policy, env, **kwargs)
+
+    def _snapshot(self) -> Any:
+        # JAX arrays are immutable: the train states themselves are the snapshot
+        return self.policy.actor_state, self.policy.qf_state, self.ent_coef_state
+
+    def _restore(self, snapshot: Any) -> None:
+        self.policy.actor_state, self.policy.qf_state, self.ent_coef_state = snapshot
+
+    def _finite(self) -> bool:
+        trees = (self.policy.actor_state.params, self.policy.qf_state.params, self.policy.qf_state.target_params,
+                 self.ent_coef_state.params)  # fmt: skip
+        return all(bool(jnp.isfinite(leaf).all()) for tree in trees for leaf in jax.tree_util.tree_leaves(tree))
 
     def _setup_model(self) -> None:
         super()._setup_model()
