@@ -8,7 +8,10 @@ sb3-hopper zoo train --algo reinforce --env Hopper-v4 ...   (rl_zoo3's own loop,
 import argparse
 import dataclasses
 import importlib.util
+import os
 import sys
+import tempfile
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -21,6 +24,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_hopper import registry
 from sb3_hopper.callbacks import EVAL_ENVS
+from sb3_hopper.callbacks.auc_eval import same_space
 from sb3_hopper.common.config import ConfigError
 from sb3_hopper.common.extras import require
 from sb3_hopper.common.vec_env import VEC_ENVS
@@ -61,6 +65,24 @@ def _scalar(text: str) -> Any:
     return yaml.safe_load(text)
 
 
+def _seed(text: str) -> int:
+    value = int(text)
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"expected a seed in 0..2**32-1, got {text}")
+    return value
+
+
+def _device(text: str) -> str:
+    try:
+        if text != "auto":  # SB3's: a GPU where there is one
+            th.device(text)
+    except RuntimeError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a torch device: accepted are cpu, cuda, cuda:N, mps, auto"
+        ) from None
+    return text
+
+
 def _override(text: str) -> tuple[str, Any]:
     key, sep, value = text.partition("=")
     if not sep or not key:
@@ -73,17 +95,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sb3-hopper", description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    parser.add_argument("--debug", action="store_true", help="show the full traceback of a failure")
     commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,reproduce,table,plot,zoo}")
 
     train = commands.add_parser("train", help="train from a config entry, evaluating periodically")
     train.add_argument("algo", type=_algo_name, metavar="ALGO", help=f"one of: {', '.join(registry.CONFIG_NAMES)}")
     train.add_argument("--env", default="Hopper-v4", help="env id, the config entry (default: Hopper-v4)")
     train.add_argument("--timesteps", type=_positive_int, default=None, help="budget (default: the entry's n_timesteps)")
-    train.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    train.add_argument("--seed", type=_seed, default=0, help="random seed (default: 0)")
     train.add_argument("--config", type=Path, default=None, help="zoo-format YAML file (default: the packaged one)")
     train.add_argument("--n-envs", type=_positive_int, default=None, help="number of envs (default: the entry's)")
     train.add_argument("--log-dir", type=Path, default=Path("logs"), help="where runs are written (default: logs)")
-    train.add_argument("--device", default="cpu", help="torch device (default: cpu)")
+    train.add_argument("--device", type=_device, default="cpu", help="torch device (default: cpu)")
     train.add_argument(
         "-p", "--hyperparams", type=_override, nargs="+", action="extend", default=[], metavar="KEY=VALUE",
         help="override or add entry keys, e.g. -p learning_rate=1e-3 n_critic_updates=20",
@@ -114,16 +137,16 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser("evaluate", help="evaluate a saved model (a run folder or a model .zip)")
     evaluate.add_argument("path", type=Path, help="run folder of `train`, or a model .zip inside one")
     evaluate.add_argument("--episodes", type=_positive_int, default=50, help="episodes per seed (default: 50)")
-    evaluate.add_argument("--seeds", type=int, nargs="+", default=[0], help="evaluation env seeds (default: 0)")
+    evaluate.add_argument("--seeds", type=_seed, nargs="+", default=[0], help="evaluation env seeds (default: 0)")
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions instead of the deterministic policy")
-    evaluate.add_argument("--device", default="cpu", help="torch device (default: cpu)")
+    evaluate.add_argument("--device", type=_device, default="cpu", help="torch device (default: cpu)")
 
     reproduce = commands.add_parser("reproduce", help="the report's protocol over rows x seeds: table and figure")
     reproduce.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
     reproduce.add_argument("--env", default="Hopper-v4", help="env id (default: Hopper-v4)")
     reproduce.add_argument("--rows", nargs="+", default=None, help="rows to run (default: the report's six)")
     reproduce.add_argument("--extra-rows", action="store_true", help="add SB3's A2C, PPO and TD3 with their defaults")
-    reproduce.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default: 0 1 2 3 4)")
+    reproduce.add_argument("--seeds", type=_seed, nargs="+", default=None, help="seeds (default: 0 1 2 3 4)")
     reproduce.add_argument("--timesteps", type=_positive_int, default=None, help="steps a run (default: 100000)")
     reproduce.add_argument("--eval-freq", type=_positive_int, default=None, help="steps between evaluations (default: 1000)")
     reproduce.add_argument("--eval-episodes", type=_positive_int, default=None, help="episodes an evaluation (default: 20)")
@@ -140,6 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--max-retries", type=int, default=2, help="retries of a failed Ray task (default: 2)")
     reproduce.add_argument("--quick", action="store_true", help="tiny budgets, 2 seeds: every file in a few minutes")
     reproduce.add_argument("--dry-run", action="store_true", help="print the plan and a time estimate, train nothing")
+    reproduce.add_argument(
+        "--redo", action="store_true", help="train again the runs made under another protocol (kept in OUT/superseded/)"
+    )
     reproduce.add_argument(
         "-p", "--hyperparams", type=_override, nargs="+", action="extend", default=[], metavar="KEY=VALUE",
         help="override entry keys of every row of ours, e.g. -p buffer_size=100000",
@@ -196,16 +222,11 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         log_interval=args.log_interval,
         trusted=tuple(args.trust),
     )
-    run_dir = _new_run_dir(args.log_dir, f"{args.algo}_{args.env}_seed{args.seed}")
+    run_dir = args.run_dir = _new_run_dir(args.log_dir, f"{args.algo}_{args.env}_seed{args.seed}")
     formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
     progress_bar = not args.no_progress_bar and all(importlib.util.find_spec(name) for name in ("tqdm", "rich"))
-    try:
-        result = run(spec, run_dir, verbose=args.verbose, log_formats=formats if args.verbose > 0 else formats[1:],
-                     progress_bar=progress_bar)  # fmt: skip
-    except BaseException as error:
-        if (run_dir / "model.zip").is_file():  # interrupted or failed during training: what was trained is kept
-            print(f"\n{type(error).__name__}: model saved to {run_dir / 'model.zip'}", file=sys.stderr)
-        raise
+    log_formats = formats if args.verbose > 0 else formats[1:]
+    result = run(spec, run_dir, verbose=args.verbose, log_formats=log_formats, progress_bar=progress_bar)
     return {**result, "run_dir": str(run_dir)}
 
 
@@ -217,11 +238,28 @@ def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, RunOptions, Path]
     config_file = run_dir / "config.yml"
     if not config_file.is_file():
         raise ConfigError(f"{str(config_file)!r} is missing: `evaluate` needs the config.yml that `train` writes")
-    config = yaml.safe_load(config_file.read_text())
-    hyperparams = {key: value for key, value in config["hyperparams"].items() if key != "n_timesteps"}
-    entry = load_entry(config["algo"], config["env"], config["config"], hyperparams)
+    try:
+        config = yaml.safe_load(config_file.read_text())
+        hyperparams = {key: value for key, value in config["hyperparams"].items() if key != "n_timesteps"}
+        algo, env_id, config_path = config["algo"], config["env"], config.get("config")
+    except (yaml.YAMLError, TypeError, KeyError, AttributeError) as error:
+        raise ConfigError(f"{str(config_file)!r} is not the config.yml of a run ({type(error).__name__}: {error})") from None
+    entry = load_entry(algo, env_id, config_path, hyperparams)
     options = RunOptions(vec_env=config.get("vec_env", "dummy"), engine=config.get("sac_backend", "sb3"), device=device)
-    return entry.algo_class(options).load(model_path, device=device), entry, options, run_dir
+    cls = entry.algo_class(options)
+    try:
+        model = cls.load(model_path, device=device)
+    except Exception as error:  # a truncated or foreign file: SB3 raises whatever its reader met
+        raise ConfigError(
+            f"{str(model_path)!r} is not a {cls.__name__} model of this run ({type(error).__name__}: {error})"
+        ) from None
+    env = entry.make_env(0, n_envs=1, training=False, options=options)
+    if not (same_space(model.observation_space, env.observation_space) and same_space(model.action_space, env.action_space)):
+        raise ConfigError(
+            f"{str(model_path)!r} does not fit its run's env {env_id}: its spaces are {model.observation_space} and "
+            f"{model.action_space}, the env's {env.observation_space} and {env.action_space}"
+        )
+    return model, entry, options, run_dir
 
 
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
@@ -291,42 +329,82 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
             return 1
         print((args.out / "table.md").read_text())
     else:
-        results = reproduce(_protocol(args), args.out, args.workers)
+        results = reproduce(_protocol(args), args.out, args.workers, redo=args.redo)
         if any("error" in result for result in results):
             return 1
         print((args.out / "table.md").read_text())
     return 0
 
 
+# A user's mistake (a bad argument, file or folder, a missing extra): one line, exit status 2
+USER_ERRORS = (ValueError, OSError, ImportError)
+
+
+def _traceback_file(args: argparse.Namespace) -> Path:
+    """Where a failure's traceback goes: the run folder of `train` when it exists, else a new temporary file."""
+    run_dir = getattr(args, "run_dir", None)
+    if run_dir is not None and Path(run_dir).is_dir():
+        return Path(run_dir) / "error.txt"
+    handle, name = tempfile.mkstemp(prefix="sb3-hopper-error-", suffix=".txt")
+    os.close(handle)
+    return Path(name)
+
+
+def _saved(args: argparse.Namespace) -> str:
+    """What `train` kept of an interrupted or failed run, for the message."""
+    run_dir = getattr(args, "run_dir", None)
+    model = Path(run_dir) / "model.zip" if run_dir is not None else None
+    return f"; the model trained so far is in {model}" if model is not None and model.is_file() else ""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """The console script: parse ``argv`` (default: the command line), run the subcommand, return the exit status."""
+    """
+    The console script: parse ``argv`` (default: the command line), run the subcommand, return the exit status:
+    0 done; 1 a failure during training (one line, the traceback in a file, or shown with ``--debug``) or failed
+    runs of ``reproduce``; 2 a user's mistake (one line naming it); 130 Ctrl-C.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    try:
+        return _run_command(args)
+    except KeyboardInterrupt:
+        print(f"sb3-hopper {args.command}: interrupted{_saved(args)}", file=sys.stderr)
+        return 130
+    except USER_ERRORS as error:
+        if args.debug:
+            raise
+        print(f"sb3-hopper {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except Exception as error:
+        if args.debug:
+            raise
+        path = _traceback_file(args)
+        path.write_text(traceback.format_exc())
+        print(f"sb3-hopper {args.command}: {type(error).__name__}: {error}{_saved(args)} (full traceback: {path})",
+              file=sys.stderr)  # fmt: skip
+        return 1
+
+
+def _run_command(args: argparse.Namespace) -> int:
+    """Run the parsed subcommand; its exceptions are ``main``'s to report."""
     if args.command == "zoo":
         return run_zoo(args.zoo_command, args.zoo_args)
-    try:
-        if args.command in ("reproduce", "table", "plot"):
-            return _experiments(args.command, args)
-        if args.command == "train":
-            result = train(args)
-            print(
-                f"{result['row']} on {result['env']} (seed {result['seed']}): {result['timesteps']} steps in "
-                f"{result['train_seconds']} s ({result['fps']} steps/s); {result['weights']} weights evaluated over "
-                f"{result['final_episodes']} episodes: {result['performance']:.1f} +/- {result['performance_std']:.1f}; "
-                f"run saved in {result['run_dir']}"
-            )
-        else:
-            result = evaluate(args)
-            for seed, (mean, std) in result["per_seed"].items():
-                print(f"seed {seed}: {mean:.1f} +/- {std:.1f} over {args.episodes} episodes")
-            print(f"{result['algo']} on {result['env']}: {result['mean_reward']:.1f} +/- {result['std_reward']:.1f} "
-                  f"over {result['episodes']} episodes")  # fmt: skip
-    except ValueError as error:  # a bad config entry, row or hyperparameter, raised before training
-        if not isinstance(error, ConfigError) and args.command != "reproduce":
-            raise
-        parser.error(str(error))
-    except KeyboardInterrupt:
-        return 130
+    if args.command in ("reproduce", "table", "plot"):
+        return _experiments(args.command, args)
+    if args.command == "train":
+        result = train(args)
+        print(
+            f"{result['row']} on {result['env']} (seed {result['seed']}): {result['timesteps']} steps in "
+            f"{result['train_seconds']} s ({result['fps']} steps/s); {result['weights']} weights evaluated over "
+            f"{result['final_episodes']} episodes: {result['performance']:.1f} +/- {result['performance_std']:.1f}; "
+            f"run saved in {result['run_dir']}"
+        )
+    else:
+        result = evaluate(args)
+        for seed, (mean, std) in result["per_seed"].items():
+            print(f"seed {seed}: {mean:.1f} +/- {std:.1f} over {args.episodes} episodes")
+        print(f"{result['algo']} on {result['env']}: {result['mean_reward']:.1f} +/- {result['std_reward']:.1f} "
+              f"over {result['episodes']} episodes")  # fmt: skip
     return 0
 
 

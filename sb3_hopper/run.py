@@ -18,10 +18,11 @@ import importlib.metadata
 import json
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -44,6 +45,7 @@ RESULT_KEYS = (
     "weights",  # the weights the final evaluation scored: "best" (best periodic evaluation) or "final"
     "performance", "performance_std", "final_episodes", "eval_envs",
     "best_eval_mean", "auc", "auc_normalized", "evaluations", "versions",
+    "spec",  # what the run was made under (spec_record): reproduce reuses a run only when it matches
 )  # fmt: skip
 _PACKAGES = ("sb3-hopper", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")
 _SBX_PACKAGES = ("sbx-rl", "jax", "flax")
@@ -89,6 +91,34 @@ class RunSpec:
     def record(self) -> Algo:
         """The registry's record this run trains (a SAC entry: the one of its engine)."""
         return registry.on_engine(self.algo, self.options.engine)
+
+
+# Fields of a run's record that do not change what it measures: not compared when a run is reused
+UNCOMPARED = ("log_interval", "trusted")
+
+
+def spec_record(spec: RunSpec) -> dict[str, Any]:
+    """
+    What a run was made under, as its ``result.json`` records it (``spec``): every field of ``spec`` as JSON values,
+    the config file as an absolute path.
+    """
+    record = asdict(spec)
+    record["config"] = str(Path(spec.config).resolve()) if spec.config else None
+    return json.loads(json.dumps(record, default=repr))
+
+
+def record_differences(recorded: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
+    """The fields in which a run's recorded spec differs from the one wanted (``UNCOMPARED`` and the device aside)."""
+    differences = []
+    for key in sorted(set(recorded) | set(wanted)):
+        if key in UNCOMPARED:
+            continue
+        old, new = recorded.get(key), wanted.get(key)
+        if key == "options":
+            old, new = ({k: v for k, v in (value or {}).items() if k != "device"} for value in (old, new))
+        if old != new:
+            differences.append(f"{key}: {old!r} -> {new!r}")
+    return differences
 
 
 def accepted_overrides(algo: str, overrides: dict[str, Any]) -> dict[str, Any]:
@@ -194,7 +224,9 @@ def run(
     """
     try:
         entry, env, model = build(spec, verbose)
-    except ValueError as error:  # raised before anything is written: no half-made run folder
+    except ConfigError:
+        raise
+    except (ValueError, TypeError, gym.error.Error) as error:  # before anything is written: no half-made run folder
         raise ConfigError(f"{spec.algo} entry {spec.env_id!r}: {error}") from error
     timesteps = spec.timesteps or (entry.n_timesteps if entry is not None else None)
     if timesteps is None:
@@ -262,6 +294,7 @@ def run(
         "auc_normalized": auc_normalized,
         "evaluations": len(evaluation.timesteps) if evaluation is not None else 0,
         "versions": versions(spec.record),
+        "spec": spec_record(spec),
     }
     (folder / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     return result

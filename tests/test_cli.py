@@ -81,11 +81,18 @@ def test_ctrl_c_saves_the_model(tmp_path, cartpole_config):
     (["train", "reinforce", "--envpool-threads", "2"], "--envpool-threads 2 needs --vec-env envpool"),
 ])  # fmt: skip
 def test_errors_exit_before_training(argv, message, tmp_path, capsys):
-    with pytest.raises(SystemExit) as error:
-        main([*argv, "--log-dir", str(tmp_path)] if argv[0] == "train" else argv)
-    assert error.value.code == 2
-    assert message in capsys.readouterr().err
+    assert exit_code([*argv, "--log-dir", str(tmp_path)] if argv[0] == "train" else argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
     assert not any(tmp_path.iterdir())
+
+
+def exit_code(argv):
+    """The exit status of ``sb3-hopper ARGV``: main's, or argparse's SystemExit's."""
+    try:
+        return main(argv)
+    except SystemExit as error:
+        return error.code
 
 
 def test_help_on_every_subcommand(capsys):

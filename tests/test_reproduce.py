@@ -68,7 +68,7 @@ def test_half_written_run_is_never_read_and_is_redone(results, tmp_path):
     (out / "runs" / "reinforce" / ".seed0.tmp").mkdir(parents=True)
     (out / "runs" / "reinforce" / ".seed0.tmp" / "evaluations.npz").write_text("half")
     protocol = Protocol(**{**TINY.__dict__, "rows": ("reinforce",), "seeds": (0,)})
-    assert reproduce_module.plan(protocol, out) == [("reinforce", 0)]
+    assert reproduce_module.plan(protocol, out) == ([("reinforce", 0)], [])
     runs = reproduce(protocol, out, workers=1, echo=lambda _: None)
     assert runs[0]["row"] == "reinforce" and not (out / "runs" / "reinforce" / ".seed0.tmp").exists()
 
@@ -100,8 +100,7 @@ def test_dry_run_prints_the_plan(tmp_path, capsys):
 
 
 def test_unknown_row(capsys):
-    with pytest.raises(SystemExit):
-        main(["reproduce", "--rows", "reinforce", "dqn", "--dry-run"])
+    assert main(["reproduce", "--rows", "reinforce", "dqn", "--dry-run"]) == 2
     assert "unknown rows ['dqn']" in capsys.readouterr().err
 
 

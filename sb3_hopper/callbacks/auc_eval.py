@@ -7,6 +7,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
@@ -41,6 +42,18 @@ def curve_auc(timesteps: Any, mean_returns: Any) -> tuple[float, float]:
         raise ValueError("timesteps must be strictly increasing")
     auc = float(_trapezoid(y, t))
     return auc, auc / float(t[-1] - t[0])
+
+
+def same_space(space: spaces.Space, other: spaces.Space) -> bool:
+    """Whether two spaces are alike for a policy: equal, or Boxes of one shape and bounds (their dtypes aside: EnvPool's
+    are float64 where gymnasium's are float32)."""
+    if isinstance(space, spaces.Box) and isinstance(other, spaces.Box):
+        return (
+            space.shape == other.shape
+            and np.array_equal(space.low, other.low, equal_nan=True)
+            and np.array_equal(space.high, other.high, equal_nan=True)
+        )
+    return space == other
 
 
 class AUCEvalCallback(EvalCallback):
@@ -140,7 +153,7 @@ class AUCEvalCallback(EvalCallback):
         # A mismatch fails here, at the start of training, not at the first evaluation
         for name in ("observation_space", "action_space"):
             theirs, ours = getattr(self.eval_env, name), getattr(self.model, name)
-            if theirs != ours:
+            if not same_space(theirs, ours):
                 raise ValueError(
                     f"eval_env's {name.replace('_', ' ')} {theirs} is not the model's {ours}: evaluate on envs like "
                     "the training env"

@@ -16,7 +16,7 @@ from typing import Any
 from sb3_hopper import registry
 from sb3_hopper.common.extras import install_command, require
 from sb3_hopper.experiments.protocol import Protocol
-from sb3_hopper.experiments.reproduce import finish, start, train_run
+from sb3_hopper.experiments.reproduce import finish, folder_lock, start, train_run
 from sb3_hopper.registry import SAC
 
 RAY_INSTALL = install_command("ray")
@@ -61,7 +61,23 @@ def reproduce_ray(
         raise ValueError(f"sac_gpus={sac_gpus!r} is invalid: expected a number >= 0")
     ray = _import_ray()
     out = out.resolve()
-    todo, results = start(protocol, out)
+    with folder_lock(out):
+        return _run_tasks(ray, protocol, out, address, num_cpus, sac_gpus, max_retries, echo, run_fn)
+
+
+def _run_tasks(
+    ray: Any,
+    protocol: Protocol,
+    out: Path,
+    address: str | None,
+    num_cpus: int | None,
+    sac_gpus: float,
+    max_retries: int,
+    echo: Callable[[str], None],
+    run_fn: Callable[..., dict[str, Any]],
+) -> list[dict[str, Any]]:
+    """The body of :func:`reproduce_ray`, with the folder locked."""
+    todo, results = start(protocol, out, echo=echo)
     if not todo:
         echo(f"{len(results)} runs already there, none to run")
         return finish(out, results, echo)

@@ -2,6 +2,7 @@
 
 import csv
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +20,39 @@ RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance
 AUC_UNIT = 1e6
 
 
-def load_runs(out: Path) -> list[dict[str, Any]]:
-    """Every finished run of a results folder (a run's folder appears only once it is complete)."""
-    runs = [json.loads(path.read_text()) for path in sorted((out / "runs").glob("*/seed*/result.json"))]
+# What a finished run's result.json must hold for a table to count it
+REQUIRED_KEYS = ("row", "seed", "env", "timesteps", "performance", "auc", "auc_normalized", "evaluations")
+
+
+def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
+    """A finished run's result, or None and what is wrong with the folder (unreadable, incomplete, no curve)."""
+    try:
+        result = json.loads((folder / "result.json").read_text())
+    except (OSError, ValueError) as error:
+        return None, f"result.json is unreadable ({type(error).__name__}: {error})"
+    missing = [key for key in REQUIRED_KEYS if not isinstance(result, dict) or key not in result]
+    if missing:
+        return None, f"result.json lacks {', '.join(missing)}"
+    try:
+        with np.load(folder / "evaluations.npz") as data:
+            data["timesteps"], data["results"]
+    except (OSError, ValueError, KeyError) as error:
+        return None, f"evaluations.npz is unreadable ({type(error).__name__})"
+    return result, None
+
+
+def load_runs(out: Path, warn: Callable[[str], None] = print) -> list[dict[str, Any]]:
+    """Every finished run of a results folder (a run's folder appears only once it is complete); a run folder that is
+    not whole (unreadable or incomplete result.json, no curve) is named through ``warn`` and left out."""
+    if not (out / "runs").is_dir():
+        raise FileNotFoundError(f"{out} holds no runs (no {out / 'runs'} folder): give a results folder of reproduce")
+    runs = []
+    for folder in sorted(path.parent for path in (out / "runs").glob("*/seed*/result.json")):
+        result, problem = load_result(folder)
+        if result is None:
+            warn(f"warning: {folder.relative_to(out)} is left out: {problem}")
+        else:
+            runs.append(result)
     order = list(registry.REGISTRY)
     return sorted(runs, key=lambda run: (order.index(run["row"]) if run["row"] in order else len(order), run["seed"]))
 

@@ -2,20 +2,28 @@
 process pool, write the table and the figure.
 
 A run is written to ``OUT/runs/ROW/seedS/`` in one rename of a finished temporary folder, so a table never
-reads a half-written run, and a rerun skips the runs that are there. :func:`run_jobs` runs any list of
-(row, seed, protocol) jobs on the pool (``bench/ablation.py`` uses it).
+reads a half-written run. A rerun reuses a run only when what it was made under (its ``result.json``'s
+``spec``; for a run of before that record, the folder's ``protocol.json``) matches what is asked, and stops
+with a message otherwise (``redo=True`` / ``--redo`` moves such runs to ``OUT/superseded/`` and trains them
+again); a corrupt run is redone, its folder moved aside. One reproduction at a time writes to a folder (a
+lock); its workers die with it. :func:`run_jobs` runs any list of (row, seed, protocol) jobs, each in a
+process of its own: a worker that crashes or is killed fails its run only.
 """
 
+import contextlib
+import ctypes
+import fcntl
 import json
 import multiprocessing
 import os
 import shutil
+import signal
 import sys
 import time
 import traceback
-from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, replace
+from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
@@ -23,9 +31,14 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hopper.experiments.protocol import Protocol, result_row, run_dir, run_spec
-from sb3_hopper.experiments.report import write_plot, write_table
+from sb3_hopper.experiments.report import load_result, write_plot, write_table
 from sb3_hopper.registry import SAC
-from sb3_hopper.run import build, run
+from sb3_hopper.run import build, record_differences, run, spec_record
+
+
+class ReproduceError(ValueError):
+    """A reproduction that cannot start as asked: the folder is in use, or runs there were made under another protocol."""
+
 
 # Timesteps trained by the runs of this process tree, shown by the parent's progress bar (set in each worker)
 _STEPS: Any = None
@@ -47,9 +60,13 @@ class CountSteps(BaseCallback):
         return True
 
 
-def _init_worker(counter: Any) -> None:
-    global _STEPS
-    _STEPS = counter
+def _die_with_parent() -> None:
+    """Ask Linux to end this process when its parent dies (PR_SET_PDEATHSIG), and end it now if the parent is gone."""
+    parent = os.getppid()
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: bool = False) -> dict[str, Any]:
@@ -74,14 +91,87 @@ def _worker(row: str, seed: int, protocol: Protocol, out: str, progress_bar: boo
         return {"row": row, "seed": seed, "error": traceback.format_exc(limit=5)}
 
 
-def plan(protocol: Protocol, out: Path) -> list[tuple[str, int]]:
-    """The (row, seed) runs still to do."""
-    return [
-        (row, seed)
-        for row in protocol.rows
-        for seed in protocol.seeds
-        if not (run_dir(out, result_row(row, protocol), seed) / "result.json").is_file()
-    ]
+def _legacy_protocol(out: Path) -> Protocol | None:
+    """The protocol of the folder's earlier invocation, for its runs made before result.json recorded a spec."""
+    try:
+        data = json.loads((out / "protocol.json").read_text())
+    except (OSError, ValueError):
+        return None
+    fields = {key: value for key, value in data.items() if key in Protocol.__dataclass_fields__}
+    fields = {"eval_envs": 1, **fields}  # before the option, one env at a time
+    for key in ("seeds", "rows"):
+        if key in fields:
+            fields[key] = tuple(fields[key])
+    return replace(Protocol(), **fields)
+
+
+def plan(
+    protocol: Protocol, out: Path, redo: bool = False, echo: Callable[[str], None] = print
+) -> tuple[list[tuple[str, int]], list[dict[str, Any]]]:
+    """
+    The (row, seed) runs still to do, and the results of those to reuse. A run is reused only when its record matches
+    ``protocol``; one that does not raises a ReproduceError naming the runs and the differences (with ``redo``: it is
+    moved to ``OUT/superseded/`` and done again); a corrupt one is moved there with a warning and done again.
+    """
+    legacy = _legacy_protocol(out)
+    todo, reused, mismatched, aside = [], [], [], []
+    for row in protocol.rows:
+        for seed in protocol.seeds:
+            folder = run_dir(out, result_row(row, protocol), seed)
+            if not folder.exists():
+                todo.append((row, seed))
+                continue
+            result, problem = load_result(folder)
+            if result is None:
+                echo(f"warning: {folder} is not a whole run ({problem}): it is moved to superseded/ and done again")
+                aside.append(folder)
+                todo.append((row, seed))
+                continue
+            wanted = spec_record(run_spec(row, seed, protocol))
+            recorded = result.get("spec") or (spec_record(run_spec(row, seed, legacy)) if legacy is not None else {})
+            differences = record_differences(recorded, wanted)
+            if not differences:
+                reused.append(result)
+            elif redo:
+                aside.append(folder)
+                todo.append((row, seed))
+            else:
+                mismatched.append(f"{folder.relative_to(out)} ({'; '.join(differences)})")
+    if mismatched:
+        shown = "; ".join(mismatched[:3]) + (f"; and {len(mismatched) - 3} more" if len(mismatched) > 3 else "")
+        raise ReproduceError(
+            f"{len(mismatched)} runs in {out} were made under another protocol: {shown}. Give the protocol they were "
+            "made under, another --out, or --redo to train them again (the old runs move to superseded/)"
+        )
+    for folder in aside:
+        target = out / "superseded" / time.strftime("%Y%m%d-%H%M%S") / folder.relative_to(out / "runs")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(folder, target)
+    return todo, reused
+
+
+@contextlib.contextmanager
+def folder_lock(out: Path) -> Iterator[None]:
+    """Hold ``OUT/.lock`` while a reproduction writes to ``out``: a second one is refused (the lock goes with the
+    process that holds it, and with its workers)."""
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / ".lock", "a+") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.seek(0)
+            holder = lock.read().strip() or "another process"
+            raise ReproduceError(
+                f"{out} is being written by another reproduction ({holder}): wait for it to end, or stop it"
+            ) from None
+        lock.seek(0)
+        lock.truncate()
+        lock.write(f"process {os.getpid()}, since {time.strftime('%Y-%m-%d %H:%M:%S')}\n")
+        lock.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
@@ -104,14 +194,27 @@ def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
 Job = tuple[str, int, Protocol, Path]
 
 
+def _child(job: Job, connection: Any, counter: Any) -> None:
+    """A worker process's body: one run, its result sent back (an exception is a failed run's result)."""
+    global _STEPS
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    _STEPS = counter
+    row, seed, protocol, out = job
+    connection.send(_worker(row, seed, protocol, str(out)))
+    connection.close()
+
+
 def run_jobs(jobs: Sequence[Job], workers: int | None = None) -> list[dict[str, Any]]:
     """
-    Run ``jobs`` through :func:`train_run`, ``workers`` at a time in local processes (one: in this process), with one
-    progress bar over them; a run already in its folder is read, not trained.
+    Run ``jobs`` through :func:`train_run`, ``workers`` at a time, each in a process of its own (one worker: in this
+    process), with one progress bar over them. A run that raises, or whose process crashes or is killed, is a failed
+    run's result (an ``error`` key) and the others go on. On Ctrl-C no new run starts, the running ones are stopped
+    (their temporary folders are never read) and KeyboardInterrupt goes on, with the results so far in its ``args``.
 
     :param jobs: ``(row, seed, protocol, out)`` tuples (several protocols and folders may mix)
     :param workers: parallel runs (default: the CPU count)
-    :return: a result per job, in the order they finished; a failed run's has an ``error`` key (the others go on)
+    :return: a result per job, in the order they finished
     """
     from tqdm.auto import tqdm
 
@@ -119,33 +222,61 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None) -> list[dict[str, 
     bar = tqdm(total=len(jobs), desc="runs", unit="run", disable=not show)
     results: list[dict[str, Any]] = []
     if (workers or os.cpu_count() or 1) == 1:
-        for row, seed, protocol, out in jobs:
-            bar.set_postfix_str(f"{row} seed {seed}")
-            results.append(_worker(row, seed, protocol, str(out), show))
-            bar.update()
-        bar.close()
-        return results
-    counter = multiprocessing.Value("q", 0)
-    total_steps = sum(protocol.timesteps for _, _, protocol, _ in jobs)
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(counter,)) as pool:
-        pending: set[Future] = {pool.submit(_worker, row, seed, protocol, str(out)) for row, seed, protocol, out in jobs}
-        last = ""
         try:
-            while pending:
-                finished, pending = wait(pending, timeout=2.0, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    result = future.result()
-                    results.append(result)
-                    bar.update()
-                    if "error" not in result:
-                        last = f"; last: {result['row']} seed {result['seed']} {result['performance']:.0f}"
-                # The running runs' steps, over all runs still to do
-                bar.set_postfix_str(f"steps {counter.value}/{total_steps}{last}")
-        except KeyboardInterrupt:
-            for future in pending:
-                future.cancel()
+            for row, seed, protocol, out in jobs:
+                bar.set_postfix_str(f"{row} seed {seed}")
+                results.append(_worker(row, seed, protocol, str(out), show))
+                bar.update()
+        except KeyboardInterrupt as interrupt:
+            interrupt.args = (results,)
             raise
-    bar.close()
+        finally:
+            bar.close()
+        return results
+    context = multiprocessing.get_context("fork")
+    counter = context.Value("q", 0)
+    total_steps = sum(protocol.timesteps for _, _, protocol, _ in jobs)
+    waiting = list(jobs)
+    running: dict[Any, tuple[Any, Any, Job]] = {}  # sentinel -> (process, connection, job)
+    last = ""
+    try:
+        while waiting or running:
+            while waiting and len(running) < (workers or os.cpu_count() or 1):
+                job = waiting.pop(0)
+                receive, send = context.Pipe(duplex=False)
+                process = context.Process(target=_child, args=(job, send, counter), daemon=True)
+                process.start()
+                send.close()
+                running[process.sentinel] = (process, receive, job)
+            for sentinel in wait(list(running), timeout=2.0):
+                process, receive, (row, seed, _, _) = running.pop(sentinel)  # type: ignore[index]
+                result = None
+                with contextlib.suppress(EOFError, OSError):
+                    if receive.poll():
+                        result = receive.recv()
+                process.join()
+                if result is None:  # no result: the process died without one
+                    how = (
+                        f"killed by signal {-process.exitcode}"
+                        if (process.exitcode or 0) < 0
+                        else f"exit code {process.exitcode}"
+                    )
+                    result = {"row": row, "seed": seed, "error": f"its worker process ended without a result ({how})"}
+                results.append(result)
+                bar.update()
+                if "error" not in result:
+                    last = f"; last: {result['row']} seed {result['seed']} {result['performance']:.0f}"
+            # The running runs' steps, over all runs still to do
+            bar.set_postfix_str(f"steps {counter.value}/{total_steps}{last}")
+    except KeyboardInterrupt as interrupt:
+        for process, _, _ in running.values():
+            process.terminate()
+        for process, _, _ in running.values():
+            process.join()
+        interrupt.args = (results,)
+        raise
+    finally:
+        bar.close()
     return results
 
 
@@ -154,27 +285,38 @@ def reproduce(
     out: Path,
     workers: int | None = None,
     echo: Callable[[str], None] = print,
+    redo: bool = False,
 ) -> list[dict[str, Any]]:
     """
     Run every missing (row, seed) of ``protocol`` into ``out``, ``workers`` at a time, then write the table and figure.
 
-    :return: the results of the runs (finished earlier ones included); failures have an ``error`` key
+    :param redo: train again the runs made under another protocol (they move to ``OUT/superseded/``), instead of stopping
+    :return: the results of the runs (reused ones included); failures have an ``error`` key
+    :raises ReproduceError: the folder is in use, or holds runs of another protocol (without ``redo``)
+    :raises KeyboardInterrupt: on Ctrl-C, once the running runs are stopped (the message says how to resume)
     """
-    todo, results = start(protocol, out)
-    echo(f"{len(results)} runs already there, {len(todo)} to run on {workers or os.cpu_count()} workers")
-    results += run_jobs([(row, seed, protocol, out) for row, seed in todo], workers)
-    return finish(out, results, echo)
+    with folder_lock(out):
+        todo, results = start(protocol, out, redo, echo)
+        echo(f"{len(results)} runs already there, {len(todo)} to run on {workers or os.cpu_count()} workers")
+        try:
+            results += run_jobs([(row, seed, protocol, out) for row, seed in todo], workers)
+        except KeyboardInterrupt as interrupt:
+            done = len(interrupt.args[0]) if interrupt.args else 0
+            echo(f"interrupted: {len(results) + done} runs done, {len(todo) - done} not; "
+                 "the same command resumes the missing ones")  # fmt: skip
+            raise
+        return finish(out, results, echo)
 
 
-def start(protocol: Protocol, out: Path) -> tuple[list[tuple[str, int]], list[dict[str, Any]]]:
-    """Write ``protocol.json`` into ``out``; return the runs still to do and the results of those already there."""
+def start(
+    protocol: Protocol, out: Path, redo: bool = False, echo: Callable[[str], None] = print
+) -> tuple[list[tuple[str, int]], list[dict[str, Any]]]:
+    """Check the runs already in ``out`` (:func:`plan`), then write ``protocol.json``; return the runs still to do and
+    the results of those reused."""
     out.mkdir(parents=True, exist_ok=True)
+    todo, reused = plan(protocol, out, redo, echo)
     (out / "protocol.json").write_text(json.dumps(asdict(protocol), indent=2) + "\n")
-    todo = plan(protocol, out)
-    done = [(row, seed) for row in protocol.rows for seed in protocol.seeds if (row, seed) not in todo]
-    return todo, [
-        json.loads((run_dir(out, result_row(row, protocol), seed) / "result.json").read_text()) for row, seed in done
-    ]
+    return todo, reused
 
 
 def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None] = print) -> list[dict[str, Any]]:
@@ -191,7 +333,12 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
 
 def dry_run(protocol: Protocol, out: Path, workers: int | None, echo: Callable[[str], None] = print) -> None:
     """Print the runs still to do and an estimate of their training time from a short calibration."""
-    todo = plan(protocol, out)
+    todo = [
+        (row, seed)
+        for row in protocol.rows
+        for seed in protocol.seeds
+        if load_result(run_dir(out, result_row(row, protocol), seed))[0] is None
+    ]
     n_workers = workers or os.cpu_count() or 1
     echo(f"env {protocol.env_id}; {protocol.timesteps} steps per run; evaluation: {protocol.eval_episodes} episodes every "
          f"{protocol.eval_freq} steps and at the start; best weights: {protocol.final_episodes} episodes")  # fmt: skip
