@@ -2,6 +2,7 @@
 
 import csv
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,11 @@ def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
     return result, None
 
 
-def load_runs(out: Path, warn: Callable[[str], None] = print) -> list[dict[str, Any]]:
+def _to_stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+def load_runs(out: Path, warn: Callable[[str], None] = _to_stderr) -> list[dict[str, Any]]:
     """Every finished run of a results folder (a run's folder appears only once it is complete); a run folder that is
     not whole (unreadable or incomplete result.json, no curve) is named through ``warn`` and left out."""
     if not (out / "runs").is_dir():

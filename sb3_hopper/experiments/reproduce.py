@@ -197,8 +197,9 @@ Job = tuple[str, int, Protocol, Path]
 def _child(job: Job, connection: Any, counter: Any) -> None:
     """A worker process's body: one run, its result sent back (an exception is a failed run's result)."""
     global _STEPS
-    _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the parent around the fork
+    _die_with_parent()
     _STEPS = counter
     row, seed, protocol, out = job
     connection.send(_worker(row, seed, protocol, str(out)))
@@ -245,7 +246,12 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None) -> list[dict[str, 
                 job = waiting.pop(0)
                 receive, send = context.Pipe(duplex=False)
                 process = context.Process(target=_child, args=(job, send, counter), daemon=True)
-                process.start()
+                # A Ctrl-C between the fork and the child's own handler would reach the child: block it meanwhile
+                signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+                try:
+                    process.start()
+                finally:
+                    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
                 send.close()
                 running[process.sentinel] = (process, receive, job)
             for sentinel in wait(list(running), timeout=2.0):
