@@ -11,7 +11,7 @@ source_suffix = {".md": "markdown"}
 myst_enable_extensions = ["colon_fence"]
 myst_heading_anchors = 3
 # The results folders and generated tables are included into pages, not pages of their own
-exclude_patterns = ["_build", "results/*/**", "results/public_comparison.md"]
+exclude_patterns = ["_build", "results/*/**", "results/public_comparison.md", "results/report_table.md"]
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "none"

@@ -1,0 +1,109 @@
+"""The README's first results table: per report row, the report's numbers, ours with the report's settings at the
+matched budget, ours tuned, and the best public number at that budget, each cell from a committed results folder.
+
+    python bench/report_table.py    # writes docs/results/report_table.md and the table between README.md's markers
+
+A cell names its seeds; a row or budget without committed runs says so (nothing from a 5k-step run is used).
+"""
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sb3_hopper import registry
+from sb3_hopper.experiments.report import AUC_UNIT, load_runs
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "docs" / "results"
+# (report row, folder of its report-settings runs at the matched budget, that budget, folder and row of the tuned runs)
+ROWS = (
+    ("gae_reinforce", "report_1m", "1M", "tuned_1m", "gae_reinforce_tuned"),
+    ("reinforce", "report_1m", "1M", "tuned_100k", "reinforce_tuned"),
+    ("one_step_ac_online", "report_1m", "1M", "tuned_1m", "one_step_ac_online_tuned"),
+    ("one_step_ac", "report_1m", "1M", "tuned_1m_sparse_eval", "one_step_ac_tuned"),
+    ("sac_auto", "sac_engines_100k", "100k", None, None),
+    ("sac_fixed", "sac_engines_100k", "100k", None, None),
+)
+# The dense 100k runs of the report's settings: the AUC over the report's budget
+AUC_FOLDERS = ("reproduce_onpolicy_100k", "sac_engines_100k")
+# Public numbers on Hopper (DESIGN.md section 3): final return at 100k / at 1M, and the source
+PUBLIC = {
+    "gae_reinforce": ("Spinning Up VPG (GAE), 3 seeds", None, 391),
+    "reinforce": ("Tianshou REINFORCE, Hopper-v3, 10 seeds", 199, 390),
+    "one_step_ac_online": ("Tianshou A2C (the closest actor-critic), Hopper-v3", 683, 1224),
+    "one_step_ac": ("Tianshou A2C (the closest actor-critic), Hopper-v3", 683, 1224),
+    "sac_auto": ("Tianshou SAC, Hopper-v3, 10 seeds", 2614, 3532),
+    "sac_fixed": ("Tianshou SAC, Hopper-v3, 10 seeds", 2614, 3532),
+}
+CLUSTER = "`sb3-hopper reproduce --rows sac_auto sac_fixed --timesteps 1000000 --backend ray --address auto`"
+BEGIN, END = "<!-- report-table: bench/report_table.py -->", "<!-- /report-table -->"
+
+
+def runs_of(folder: str, row: str) -> list[dict]:
+    path = RESULTS / folder
+    return [run for run in load_runs(path) if run["row"] == row] if (path / "runs").is_dir() else []
+
+
+def cell(values: list[float], digits: int = 0) -> str:
+    return f"{np.mean(values):.{digits}f} ± {np.std(values):.{digits}f} ({len(values)} seed{'' if len(values) == 1 else 's'})"
+
+
+def performance(folder: str | None, row: str | None) -> str:
+    runs = runs_of(folder, row) if folder and row else []
+    return cell([run["performance"] for run in runs]) if runs else "not run yet"
+
+
+def auc(row: str) -> str:
+    for folder in AUC_FOLDERS:
+        runs = [run for run in runs_of(folder, row) if run["timesteps"] < 200_000]
+        if runs:
+            return cell([run["auc"] / AUC_UNIT for run in runs], digits=1)
+    return "not run yet"
+
+
+def table() -> str:
+    lines = [
+        "| report's row | report: performance | report: AUC | ours, report's settings: performance (budget) "
+        "| ours, report's settings: AUC over 100k | ours, tuned: performance (budget) | best public: final return at "
+        "the same budget |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row, folder, budget, tuned_folder, tuned_row in ROWS:
+        record = registry.REGISTRY[row]
+        assert record.report is not None
+        report_perf, report_std, report_auc, report_auc_std = record.report
+        elsewhere = f"; 1M: not run on this machine ({CLUSTER})" if budget == "100k" else ""
+        ours = f"{performance(folder, row)} at {budget}{elsewhere}"
+        if tuned_row is None:
+            tuned = "-"
+        else:
+            tuned_budget = "1M" if "1m" in tuned_folder else "100k"
+            tuned = f"{performance(tuned_folder, tuned_row)} at {tuned_budget}, `{tuned_row}`"
+        source, at_100k, at_1m = PUBLIC[row]
+        public = at_100k if budget == "100k" else at_1m
+        lines.append(
+            f"| {record.label} | {report_perf:.0f} ± {report_std:.0f} | {report_auc:.0f} ± {report_auc_std:.0f} | {ours} "
+            f"| {auc(row)} | {tuned} | {public if public is not None else '-'} at {budget} ({source}) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    args = parser.parse_args(argv)
+    text = table()
+    (RESULTS / "report_table.md").write_text(text)
+    readme = args.readme.read_text()
+    if BEGIN in readme and END in readme:
+        pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.DOTALL)
+        args.readme.write_text(pattern.sub(lambda _: f"{BEGIN}\n{text}{END}", readme))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
