@@ -160,7 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--backend", choices=("local", "ray"), default="local", help="where runs go (default: local)")
     reproduce.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray instance)")
     reproduce.add_argument("--sac-gpus", type=float, default=0.0, help="GPUs per SAC task on Ray (default: 0)")
-    reproduce.add_argument("--max-retries", type=int, default=2, help="retries of a failed Ray task (default: 2)")
+    reproduce.add_argument(
+        "--max-retries", type=int, default=None, help="retries of a failed run (default: 2 on Ray, 0 locally)"
+    )
     reproduce.add_argument("--quick", action="store_true", help="tiny budgets, 2 seeds: every file in a few minutes")
     reproduce.add_argument("--dry-run", action="store_true", help="print the plan and a time estimate, train nothing")
     reproduce.add_argument(
@@ -320,7 +322,12 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
     elif args.backend == "ray":
         try:
             results = reproduce_ray(
-                _protocol(args), args.out, args.address, args.workers, sac_gpus=args.sac_gpus, max_retries=args.max_retries
+                _protocol(args),
+                args.out,
+                args.address,
+                args.workers,
+                sac_gpus=args.sac_gpus,
+                max_retries=2 if args.max_retries is None else args.max_retries,
             )
         except ImportError as error:
             print(error, file=sys.stderr)
@@ -329,7 +336,7 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
             return 1
         print((args.out / "table.md").read_text())
     else:
-        results = reproduce(_protocol(args), args.out, args.workers, redo=args.redo)
+        results = reproduce(_protocol(args), args.out, args.workers, redo=args.redo, retries=args.max_retries or 0)
         if any("error" in result for result in results):
             return 1
         print((args.out / "table.md").read_text())

@@ -134,3 +134,12 @@ def test_another_protocol_on_the_same_folder_is_refused_then_redone_on_request(f
     assert len(runs) == 4 and all(run["spec"]["eval_episodes"] == 2 for run in runs)
     assert "evaluation of 2 deterministic episodes" in (finished / "table.md").read_text()
     assert len(list(finished.glob("superseded/*/*/seed*/result.json"))) == 4  # the old runs are kept
+
+
+def test_a_killed_worker_is_retried_when_asked(tmp_path):
+    out = tmp_path / "results"
+    process = start(out, "--max-retries", "1")
+    wait_for(lambda: len(children(process.pid)) == 2)
+    os.kill(children(process.pid)[0], signal.SIGKILL)
+    process.communicate(timeout=300)
+    assert process.returncode == 0 and len(assert_whole(out)) == 4  # the killed run, tried again, finished

@@ -206,7 +206,7 @@ def _child(job: Job, connection: Any, counter: Any) -> None:
     connection.close()
 
 
-def run_jobs(jobs: Sequence[Job], workers: int | None = None) -> list[dict[str, Any]]:
+def run_jobs(jobs: Sequence[Job], workers: int | None = None, retries: int = 0) -> list[dict[str, Any]]:
     """
     Run ``jobs`` through :func:`train_run`, ``workers`` at a time, each in a process of its own (one worker: in this
     process), with one progress bar over them. A run that raises, or whose process crashes or is killed, is a failed
@@ -215,18 +215,28 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None) -> list[dict[str, 
 
     :param jobs: ``(row, seed, protocol, out)`` tuples (several protocols and folders may mix)
     :param workers: parallel runs (default: the CPU count)
+    :param retries: how many times a failed run is tried again (its process crashed or was killed, or it raised)
     :return: a result per job, in the order they finished
     """
     from tqdm.auto import tqdm
 
     show = bool(jobs) and sys.stderr.isatty()
     bar = tqdm(total=len(jobs), desc="runs", unit="run", disable=not show)
+    if retries < 0:
+        raise ValueError(f"retries={retries!r} is invalid: expected an integer >= 0")
     results: list[dict[str, Any]] = []
+    result: dict[str, Any] | None
+    tries: dict[int, int] = {}  # job index -> runs tried
     if (workers or os.cpu_count() or 1) == 1:
         try:
             for row, seed, protocol, out in jobs:
                 bar.set_postfix_str(f"{row} seed {seed}")
-                results.append(_worker(row, seed, protocol, str(out), show))
+                done = _worker(row, seed, protocol, str(out), show)
+                for _ in range(retries):
+                    if "error" not in done:
+                        break
+                    done = _worker(row, seed, protocol, str(out), show)
+                results.append(done)
                 bar.update()
         except KeyboardInterrupt as interrupt:
             interrupt.args = (results,)
@@ -237,13 +247,14 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None) -> list[dict[str, 
     context = multiprocessing.get_context("fork")
     counter = context.Value("q", 0)
     total_steps = sum(protocol.timesteps for _, _, protocol, _ in jobs)
-    waiting = list(jobs)
-    running: dict[Any, tuple[Any, Any, Job]] = {}  # sentinel -> (process, connection, job)
+    waiting = list(enumerate(jobs))
+    running: dict[Any, tuple[Any, Any, tuple[int, Job]]] = {}  # sentinel -> (process, connection, (index, job))
     last = ""
     try:
         while waiting or running:
             while waiting and len(running) < (workers or os.cpu_count() or 1):
-                job = waiting.pop(0)
+                index, job = waiting.pop(0)
+                tries[index] = tries.get(index, 0) + 1
                 receive, send = context.Pipe(duplex=False)
                 process = context.Process(target=_child, args=(job, send, counter), daemon=True)
                 # A Ctrl-C between the fork and the child's own handler would reach the child: block it meanwhile
@@ -253,9 +264,10 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None) -> list[dict[str, 
                 finally:
                     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
                 send.close()
-                running[process.sentinel] = (process, receive, job)
+                running[process.sentinel] = (process, receive, (index, job))
             for sentinel in wait(list(running), timeout=2.0):
-                process, receive, (row, seed, _, _) = running.pop(sentinel)  # type: ignore[index]
+                process, receive, (index, job) = running.pop(sentinel)  # type: ignore[index]
+                row, seed = job[0], job[1]
                 result = None
                 with contextlib.suppress(EOFError, OSError):
                     if receive.poll():
@@ -268,6 +280,9 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None) -> list[dict[str, 
                         else f"exit code {process.exitcode}"
                     )
                     result = {"row": row, "seed": seed, "error": f"its worker process ended without a result ({how})"}
+                if "error" in result and tries[index] <= retries:
+                    waiting.append((index, job))  # tried again, later
+                    continue
                 results.append(result)
                 bar.update()
                 if "error" not in result:
@@ -292,10 +307,12 @@ def reproduce(
     workers: int | None = None,
     echo: Callable[[str], None] = print,
     redo: bool = False,
+    retries: int = 0,
 ) -> list[dict[str, Any]]:
     """
     Run every missing (row, seed) of ``protocol`` into ``out``, ``workers`` at a time, then write the table and figure.
 
+    :param retries: how many times a failed run is tried again
     :param redo: train again the runs made under another protocol (they move to ``OUT/superseded/``), instead of stopping
     :return: the results of the runs (reused ones included); failures have an ``error`` key
     :raises ReproduceError: the folder is in use, or holds runs of another protocol (without ``redo``)
@@ -305,7 +322,7 @@ def reproduce(
         todo, results = start(protocol, out, redo, echo)
         echo(f"{len(results)} runs already there, {len(todo)} to run on {workers or os.cpu_count()} workers")
         try:
-            results += run_jobs([(row, seed, protocol, out) for row, seed in todo], workers)
+            results += run_jobs([(row, seed, protocol, out) for row, seed in todo], workers, retries)
         except KeyboardInterrupt as interrupt:
             done = len(interrupt.args[0]) if interrupt.args else 0
             echo(f"interrupted: {len(results) + done} runs done, {len(todo) - done} not; "
