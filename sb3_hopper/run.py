@@ -274,7 +274,8 @@ def run(
         final_env = VecNormalize.load(str(statistics), final_env.venv)
         final_env.training, final_env.norm_reward = False, False
     returns, _ = evaluate_policy(scored, final_env, n_eval_episodes=spec.final_episodes, return_episode_rewards=True)
-    auc, auc_normalized = evaluation.auc if evaluation is not None else (None, None)
+    evaluated = evaluation is not None and bool(evaluation.timesteps)  # none when the budget ended before the first
+    auc, auc_normalized = evaluation.auc if evaluated else (None, None)  # type: ignore[union-attr]
     result = {
         "row": spec.record.name,
         "env": spec.env_id,
@@ -289,10 +290,10 @@ def run(
         "performance_std": float(np.std(returns)),
         "final_episodes": spec.final_episodes,
         "eval_envs": spec.eval_envs,
-        "best_eval_mean": float(evaluation.best_mean_reward) if evaluation is not None else None,
+        "best_eval_mean": float(evaluation.best_mean_reward) if evaluated else None,  # type: ignore[union-attr]
         "auc": auc,
         "auc_normalized": auc_normalized,
-        "evaluations": len(evaluation.timesteps) if evaluation is not None else 0,
+        "evaluations": len(evaluation.timesteps) if evaluated else 0,  # type: ignore[union-attr]
         "versions": versions(spec.record),
         "spec": spec_record(spec),
     }

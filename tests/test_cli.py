@@ -108,3 +108,13 @@ def test_without_rl_zoo3_a_clear_message(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "rl_zoo3", None)
     assert main(["zoo", "train", "--algo", "reinforce"]) == 2
     assert INSTALL_HINT in capsys.readouterr().err
+
+
+def test_a_budget_shorter_than_the_evaluation_period_scores_the_final_weights(tmp_path, capsys):
+    # No periodic evaluation happened: no curve, no best weights; the final model is scored
+    argv = ["train", "gae_reinforce", "--env", "Hopper-v4", "--timesteps", "300", "--final-eval-episodes", "2",
+            "--log-dir", str(tmp_path), "--verbose", "0", "-p", "n_critic_updates=1"]  # fmt: skip
+    assert main(argv) == 0
+    result = json.loads((tmp_path / "gae_reinforce_Hopper-v4_seed0" / "result.json").read_text())
+    assert result["weights"] == "final" and result["evaluations"] == 0 and result["auc"] is None
+    assert "final weights evaluated over 2 episodes" in capsys.readouterr().out
