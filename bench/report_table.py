@@ -21,7 +21,7 @@ RESULTS = ROOT / "docs" / "results"
 # (report row, folder of its report-settings runs at the matched budget, that budget, folder and row of the tuned runs)
 ROWS = (
     ("gae_reinforce", "report_1m", "1M", "tuned_1m", "gae_reinforce_tuned"),
-    ("reinforce", "report_1m", "1M", "tuned_100k", "reinforce_tuned"),
+    ("reinforce", "report_1m", "1M", "tuned_1m", "reinforce_tuned"),
     ("one_step_ac_online", "report_1m", "1M", "tuned_1m", "one_step_ac_online_tuned"),
     ("one_step_ac", "report_1m", "1M", "tuned_1m_sparse_eval", "one_step_ac_tuned"),
     ("sac_auto", "sac_engines_100k", "100k", None, None),
