@@ -8,6 +8,7 @@ field here, never a convention of the name: adding an algorithm is adding a reco
 
 import difflib
 from dataclasses import dataclass
+from typing import Any
 
 import stable_baselines3
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -54,7 +55,10 @@ class Algo:
         return sac_class(self.engine) if self.family == SAC else self.cls  # type: ignore[return-value]
 
 
-def _report(name: str, label: str, cls: type[BaseAlgorithm] | None, report: tuple, **kwargs) -> Algo:  # type: ignore[no-untyped-def]
+def _report(
+    name: str, label: str, cls: type[BaseAlgorithm] | None, report: tuple[float, float, float, float], **kwargs: Any
+) -> Algo:
+    """A row of the report's table: its own config entry; no class means the SAC preset."""
     family = SAC if cls is None else POLICY_GRADIENT
     return Algo(name, label, family, cls, config=name, report=report, **kwargs)
 
@@ -71,12 +75,12 @@ _REPORT = (
 _BY_NAME = {algo.name: algo for algo in _REPORT}
 
 
-def _variant(name: str, of: str, label: str, report: bool = True, **kwargs) -> Algo:  # type: ignore[no-untyped-def]
+def _variant(name: str, of: str, label: str, report: bool = True, **kwargs: Any) -> Algo:
     """A record derived from the report's entry ``of``: its class, family, log interval and sampler."""
     base = _BY_NAME[of]
-    fields = dict(cls=base.cls, config=name, log_interval=base.log_interval, sampler=base.sampler)
+    fields: dict[str, Any] = {"cls": base.cls, "config": name, "log_interval": base.log_interval, "sampler": base.sampler}
     fields.update(kwargs)
-    return Algo(name, label, base.family, derives_from=of, report=base.report if report else None, **fields)  # type: ignore[arg-type]
+    return Algo(name, label, base.family, derives_from=of, report=base.report if report else None, **fields)
 
 
 # sb3-hopper's tuned Hopper settings (zoo_configs/*_tuned.yml, docs/results/tuning.md): the report's
