@@ -194,6 +194,24 @@ def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
 Job = tuple[str, int, Protocol, Path]
 
 
+def _import_envs(env_ids: set[str]) -> None:
+    """
+    Import the module of each env id's entry point in this process, before the workers are forked: they inherit it,
+    instead of importing it each. Importing gymnasium's MuJoCo envs also imports ``glfw``, which runs a ``python -c``
+    version probe; in a worker, Ctrl-C (which the workers ignore, and so does the probe) stops the worker under the probe,
+    which then prints a BrokenPipeError traceback into the user's terminal. An id that does not resolve is left for the
+    run to report.
+    """
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    for env_id in sorted(env_ids):
+        with contextlib.suppress(Exception):
+            entry_point = gym.spec(env_id).entry_point
+            if isinstance(entry_point, str):
+                load_env_creator(entry_point)
+
+
 def _child(job: Job, connection: Any, counter: Any) -> None:
     """A worker process's body: one run, its result sent back (an exception is a failed run's result)."""
     global _STEPS
@@ -244,6 +262,7 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None, retries: int = 0) 
         finally:
             bar.close()
         return results
+    _import_envs({protocol.env_id for _, _, protocol, _ in jobs})
     context = multiprocessing.get_context("fork")
     counter = context.Value("q", 0)
     total_steps = sum(protocol.timesteps for _, _, protocol, _ in jobs)
