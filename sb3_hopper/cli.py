@@ -31,7 +31,7 @@ from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.configs import RunOptions, ZooEntry, check_algo, load_entry
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
 from sb3_hopper.experiments.ray_backend import reproduce_ray
-from sb3_hopper.experiments.report import write_plot, write_table
+from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.experiments.reproduce import dry_run, reproduce
 from sb3_hopper.run import RunSpec, run
 from sb3_hopper.sac import BACKENDS
@@ -52,6 +52,13 @@ def _positive_int(text: str) -> int:
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text}")
     return value
 
 
@@ -118,6 +125,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--eval-envs", type=_positive_int, default=EVAL_ENVS, help=f"evaluation envs stepped at once (default: {EVAL_ENVS})"
     )
     train.add_argument("--log-interval", type=_positive_int, default=None, help="learn()'s log_interval")
+    train.add_argument(
+        "--diagnostics-freq", type=_non_negative_int, default=0, metavar="N",
+        help="measure an update every N steps into diagnostics.csv (on-policy algorithms; default: 0, none)",
+    )  # fmt: skip
     train.add_argument("--threads", type=_positive_int, default=None, help="torch threads (default: torch's)")
     train.add_argument(
         "--vec-env", choices=VEC_ENVS, default="dummy", help="VecEnv backend (default: dummy; envpool: its extra)"
@@ -154,6 +165,10 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument(
         "--eval-envs", type=_positive_int, default=None, help=f"evaluation envs stepped at once (default: {EVAL_ENVS})"
     )
+    reproduce.add_argument(
+        "--diagnostics-freq", type=_non_negative_int, default=None, metavar="N",
+        help="measure an update every N steps into each on-policy run's diagnostics.csv (default: 0, none)",
+    )  # fmt: skip
     reproduce.add_argument("--workers", type=_positive_int, default=None, help="parallel runs (default: the CPU count)")
     reproduce.add_argument("--vec-env", choices=VEC_ENVS, default=None, help="VecEnv backend (default: dummy)")
     reproduce.add_argument("--sac-backend", choices=tuple(BACKENDS), default=None, help="SAC engine (default: sb3)")
@@ -172,7 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
         "-p", "--hyperparams", type=_override, nargs="+", action="extend", default=[], metavar="KEY=VALUE",
         help="override entry keys of every row of ours, e.g. -p buffer_size=100000",
     )  # fmt: skip
-    for name, text in (("table", "rebuild results.csv and table.md"), ("plot", "rebuild learning_curves.png")):
+    rebuilt = (("table", "rebuild results.csv and table.md"), ("plot", "rebuild learning_curves.png (diagnostics_ROW.png)"))
+    for name, text in rebuilt:
         rebuild = commands.add_parser(name, help=f"{text} from a results folder, without training")
         rebuild.add_argument("out", type=Path, help="a results folder of `reproduce`")
 
@@ -222,6 +238,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         final_episodes=args.final_eval_episodes,
         eval_envs=args.eval_envs,
         log_interval=args.log_interval,
+        diagnostics_freq=args.diagnostics_freq,
         trusted=tuple(args.trust),
     )
     run_dir = args.run_dir = _new_run_dir(args.log_dir, f"{args.algo}_{args.env}_seed{args.seed}")
@@ -301,7 +318,16 @@ def _protocol(args: argparse.Namespace) -> Any:
         "seeds": tuple(args.seeds) if args.seeds else protocol.seeds,
         "extra": dict(args.hyperparams),
     }
-    for key in ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "eval_envs", "vec_env", "sac_backend"):
+    for key in (
+        "timesteps",
+        "eval_freq",
+        "eval_episodes",
+        "final_episodes",
+        "eval_envs",
+        "vec_env",
+        "sac_backend",
+        "diagnostics_freq",
+    ):
         if getattr(args, key) is not None:
             changes[key] = getattr(args, key)
     return dataclasses.replace(protocol, **changes)
@@ -317,6 +343,8 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
         print(write_table(args.out))
     elif command == "plot":
         print(write_plot(args.out))
+        for path in write_diagnostics_plots(args.out):
+            print(path)
     elif args.dry_run:
         dry_run(_protocol(args), args.out, args.workers)
     elif args.backend == "ray":

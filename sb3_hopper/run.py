@@ -8,6 +8,7 @@
 | ``config.yml`` | the algorithm, env, seed, budget, config file, the entry's keys as used, the run options |
 | ``model.zip`` (``vecnormalize.pkl``) | the final model (also written on Ctrl-C or an error during training) |
 | ``best_model.zip`` (``best_model_vecnormalize.pkl``), ``evaluations.npz`` / ``.csv`` | ``AUCEvalCallback`` |
+| ``diagnostics.csv`` | ``PolicyDiagnosticsCallback``, where ``diagnostics_freq`` asks for it (on-policy algorithms) |
 | ``result.json`` | the run's numbers (:data:`RESULT_KEYS`) |
 
 Evaluation envs: the periodic ones from ``seed + 10_000`` on, the final ones from ``seed + 20_000`` on,
@@ -29,10 +30,12 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_hopper import registry
 from sb3_hopper.callbacks.auc_eval import EVAL_ENVS, AUCEvalCallback
+from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_parameters
 from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
@@ -69,6 +72,8 @@ class RunSpec:
     :param final_episodes: episodes of the final evaluation
     :param eval_envs: evaluation envs stepped at once (at most one an episode)
     :param log_interval: ``learn()``'s ``log_interval`` (None: the record's)
+    :param diagnostics_freq: timesteps between measurements of an on-policy update into ``diagnostics.csv``
+        (:class:`~sb3_hopper.callbacks.PolicyDiagnosticsCallback`; 0: none); it only measures, the run trains the same
     :param trusted: packages whose classes the entry's ``env_wrapper`` / ``callback`` may name, besides the defaults
     """
 
@@ -85,6 +90,7 @@ class RunSpec:
     final_episodes: int = 50
     eval_envs: int = EVAL_ENVS
     log_interval: int | None = None
+    diagnostics_freq: int = 0
     trusted: tuple[str, ...] = ()
 
     @property
@@ -94,7 +100,7 @@ class RunSpec:
 
 
 # Fields of a run's record that do not change what it measures: not compared when a run is reused
-UNCOMPARED = ("log_interval", "trusted")
+UNCOMPARED = ("log_interval", "diagnostics_freq", "trusted")
 
 
 def spec_record(spec: RunSpec) -> dict[str, Any]:
@@ -231,6 +237,13 @@ def run(
     timesteps = spec.timesteps or (entry.n_timesteps if entry is not None else None)
     if timesteps is None:
         raise ConfigError(f"timesteps=None is invalid for {spec.algo!r}: it has no config entry to take a budget from")
+    if not isinstance(spec.diagnostics_freq, int) or spec.diagnostics_freq < 0:
+        raise ConfigError(f"diagnostics_freq={spec.diagnostics_freq!r} is invalid: expected an integer >= 0 (0: none)")
+    if spec.diagnostics_freq and not isinstance(model, OnPolicyAlgorithm):
+        raise ConfigError(
+            f"diagnostics_freq={spec.diagnostics_freq} is invalid for {spec.algo!r}: the diagnostics measure on-policy "
+            f"updates, and {type(model).__name__} is not an OnPolicyAlgorithm (give 0)"
+        )
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "config.yml").write_text(yaml.safe_dump(_config_record(spec, entry, model, timesteps), sort_keys=False))
     if log_formats:
@@ -249,6 +262,8 @@ def run(
             verbose=verbose,
         )
         all_callbacks.append(evaluation)
+    if spec.diagnostics_freq:
+        all_callbacks.append(PolicyDiagnosticsCallback(spec.diagnostics_freq, log_path=str(folder)))
     all_callbacks += callbacks
     start = time.perf_counter()
     try:

@@ -167,6 +167,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self.handle_timeout_termination = handle_timeout_termination
         # Index of the current step in each env's episode, for the gamma ** t factor
         self._episode_steps: np.ndarray | None = None
+        # The critic's gradient norm before clipping at its last step (None: not clipped), for the logger
+        self._critic_grad_norm: th.Tensor | None = None
 
         if not issubclass(self.policy_class, PGActorCriticPolicy):
             raise ValueError(
@@ -368,13 +370,17 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
                 "training stopped before the parameters were updated with it"
             )
 
-    def _optimizer_step(self, optimizer: th.optim.Optimizer, loss: th.Tensor) -> None:
+    def _optimizer_step(self, optimizer: th.optim.Optimizer, loss: th.Tensor) -> th.Tensor | None:
+        """One step of ``optimizer`` on ``loss``; the gradient's norm before clipping where it is clipped (else None)."""
         optimizer.zero_grad()
         loss.backward()
+        grad_norm = None
         if self.max_grad_norm is not None:
             # Clip the gradient of the parameters this optimizer updates (the actor's or the critic's)
-            th.nn.utils.clip_grad_norm_([p for group in optimizer.param_groups for p in group["params"]], self.max_grad_norm)
+            params = [p for group in optimizer.param_groups for p in group["params"]]
+            grad_norm = th.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
         optimizer.step()
+        return grad_norm
 
     def fit_critic(self, observations: th.Tensor, returns: th.Tensor) -> list[th.Tensor]:
         """
@@ -389,7 +395,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             values = self.policy.predict_values(observations).flatten()
             value_loss = F.mse_loss(values, returns)
             self._check_finite("value_loss", value_loss)
-            self._optimizer_step(self.critic_optimizer, value_loss)
+            self._critic_grad_norm = self._optimizer_step(self.critic_optimizer, value_loss)
             value_losses.append(value_loss.detach())
         return value_losses
 
@@ -430,7 +436,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
         actor_loss = policy_loss + self.ent_coef * entropy_loss
         self._check_finite("policy_loss", actor_loss)
-        self._optimizer_step(self.policy.optimizer, actor_loss)
+        grad_norm = self._optimizer_step(self.policy.optimizer, actor_loss)
 
         value_losses = self.fit_critic(data.observations, data.returns)
 
@@ -447,6 +453,10 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             self.logger.record("train/std", distribution.distribution.stddev.mean().item())  # type: ignore[union-attr]
         elif hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
+        if grad_norm is not None:  # the norms before clipping, free where the gradients are clipped
+            self.logger.record("train/grad_norm", grad_norm.item())
+            if self._critic_grad_norm is not None:  # the critic's last step of the update
+                self.logger.record("train/critic_grad_norm", self._critic_grad_norm.item())
 
     def learn(
         self: SelfPolicyGradientAlgorithm,
@@ -476,6 +486,9 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_critic_grad_norm"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer", "critic_optimizer"], []

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
 from sb3_hopper import registry
 from sb3_hopper.callbacks.auc_eval import EVAL_ENVS
 from sb3_hopper.configs import RunOptions
@@ -43,6 +45,9 @@ class Protocol:
     eval_envs: int = EVAL_ENVS
     sac_backend: str = "sb3"  # the engine of the SAC rows: "sb3" (ReportSAC) or "sbx" (ReportSBXSAC)
     device: str = "cpu"  # the torch device of the models (the Ray backend gives "cuda" to SAC tasks it gives a GPU)
+    # Timesteps between measurements of an on-policy update into each such run's diagnostics.csv (0: none). It only
+    # measures (a run trains the same with it), so a run made without it is reused, and the SAC rows have none
+    diagnostics_freq: int = 0
 
 
 # A few minutes here, every file produced
@@ -68,7 +73,12 @@ def run_spec(row: str, seed: int, protocol: Protocol) -> RunSpec:
         eval_at_start=True,
         final_episodes=protocol.final_episodes,
         eval_envs=protocol.eval_envs,
+        diagnostics_freq=protocol.diagnostics_freq if _on_policy(row, protocol) else 0,
     )
+
+
+def _on_policy(row: str, protocol: Protocol) -> bool:
+    return issubclass(registry.on_engine(row, protocol.sac_backend).algo_class, OnPolicyAlgorithm)
 
 
 def result_row(row: str, protocol: Protocol) -> str:

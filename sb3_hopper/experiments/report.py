@@ -157,3 +157,71 @@ def write_plot(out: Path) -> Path:
     figure.savefig(path, dpi=120)
     plt.close(figure)
     return path
+
+
+# The panels of a row's diagnostics figure: (diagnostics.csv column, title, log scale); "return" is the evaluation curve
+DIAGNOSTIC_PANELS = (
+    ("return", "mean evaluation return", False),
+    ("std_mean", "policy std (mean; range over states)", True),
+    ("out_of_bounds", "action means out of bounds (fraction)", False),
+    ("entropy", "entropy", False),
+    ("kl", "KL of one update", True),
+    ("grad_norm", "actor gradient norm (before clipping)", True),
+    ("explained_variance", "critic explained variance", False),
+    ("value_loss", "value loss", True),
+    ("advantage_std", "advantage std (before normalisation)", True),
+)
+
+
+def load_diagnostics(folder: Path) -> dict[str, np.ndarray]:
+    """A run's ``diagnostics.csv`` as columns (an empty cell: NaN); empty where there is none."""
+    path = folder / "diagnostics.csv"
+    if not path.is_file():
+        return {}
+    with path.open() as file:
+        rows = list(csv.DictReader(file))
+    return {key: np.array([float(row[key]) if row[key] else np.nan for row in rows]) for key in (rows[0] if rows else ())}
+
+
+def write_diagnostics_plots(out: Path) -> list[Path]:
+    """``diagnostics_ROW.png`` for each row whose runs measured their updates (``--diagnostics-freq``): a panel a
+    quantity (:data:`DIAGNOSTIC_PANELS`), a line a seed, next to its evaluation curve."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = load_runs(out)
+    paths = []
+    for name in dict.fromkeys(run["row"] for run in runs):
+        seeds = [run["seed"] for run in runs if run["row"] == name]
+        measured = {seed: load_diagnostics(run_dir(out, name, seed)) for seed in seeds}
+        measured = {seed: columns for seed, columns in measured.items() if columns}
+        if not measured:
+            continue
+        figure, grid = plt.subplots(3, 3, figsize=(13, 9), sharex=True)
+        for axes, (key, title, log) in zip(grid.flat, DIAGNOSTIC_PANELS, strict=True):
+            for index, (seed, columns) in enumerate(measured.items()):
+                color = f"C{index}"
+                if key == "return":
+                    x, y = load_curve(out, name, seed)
+                else:
+                    x, y = columns["timesteps"], columns.get(key, np.full(len(columns["timesteps"]), np.nan))
+                axes.plot(x, y, color=color, lw=1, label=f"seed {seed}")
+                if key == "std_mean":
+                    axes.fill_between(x, columns["std_min"], columns["std_max"], color=color, alpha=0.15)
+            axes.set_title(title, fontsize=9)
+            if log:
+                axes.set_yscale("log")
+            axes.grid(alpha=0.3)
+        grid[0, 0].legend(fontsize=7)
+        for axes in grid[-1]:
+            axes.set_xlabel("timesteps")
+        label = registry.REGISTRY[name].label if name in registry.REGISTRY else name
+        figure.suptitle(f"{label}: what each update does ({runs[0]['env']})")
+        figure.tight_layout()
+        path = out / f"diagnostics_{name}.png"
+        figure.savefig(path, dpi=100)
+        plt.close(figure)
+        paths.append(path)
+    return paths

@@ -31,7 +31,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hopper.experiments.protocol import Protocol, result_row, run_dir, run_spec
-from sb3_hopper.experiments.report import load_result, write_plot, write_table
+from sb3_hopper.experiments.report import load_result, write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.registry import SAC
 from sb3_hopper.run import build, record_differences, run, spec_record
 
@@ -362,13 +362,14 @@ def start(
 
 
 def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None] = print) -> list[dict[str, Any]]:
-    """Report the failed runs, write the table and figure of the finished ones; return ``results``."""
+    """Report the failed runs, write the table and figures of the finished ones; return ``results``."""
     failures = [result for result in results if "error" in result]
     for result in failures:
         echo(f"run {result['row']} seed {result['seed']} failed:\n{result['error']}")
     if len(failures) < len(results):
         write_table(out)
         write_plot(out)
+        write_diagnostics_plots(out)
     echo(f"{len(results) - len(failures)} runs done, {len(failures)} failed; results in {out}")
     return results
 
