@@ -52,8 +52,12 @@ def cell(values: list[float], digits: int = 0) -> str:
 
 
 def performance(folder: str | None, row: str | None) -> str:
+    """Best weights' performance, and the final policy's score (the mean of the last 3 evaluations) beside it."""
     runs = runs_of(folder, row) if folder and row else []
-    return cell([run["performance"] for run in runs]) if runs else "not run yet"
+    if not runs:
+        return "not run yet"
+    final = f"{np.mean([run['final'] for run in runs]):.0f} ± {np.std([run['final'] for run in runs]):.0f}"
+    return f"{cell([run['performance'] for run in runs])}, final {final}"
 
 
 def auc(row: str) -> str:
@@ -66,9 +70,9 @@ def auc(row: str) -> str:
 
 def table() -> str:
     lines = [
-        "| report's row | report: performance | report: AUC | ours, report's settings: performance (budget) "
-        "| ours, report's settings: AUC over 100k | ours, tuned: performance (budget) | best public: final return at "
-        "the same budget |",
+        "| report's row | report: performance | report: AUC | ours, report's settings: performance, final (budget) "
+        "| ours, report's settings: AUC over 100k | ours, tuned: performance, final (budget) | best public: final "
+        "return at the same budget |",
         "|---|---|---|---|---|---|---|",
     ]
     for row, folder, budget, tuned_folder, tuned_row in ROWS:

@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("matplotlib")
@@ -10,7 +11,7 @@ pytest.importorskip("scipy")
 
 import sb3_hopper.experiments.reproduce as reproduce_module
 from sb3_hopper.cli import main
-from sb3_hopper.experiments.report import iqm_ci
+from sb3_hopper.experiments.report import iqm_ci, load_runs, write_table
 from sb3_hopper.experiments.reproduce import Protocol, reproduce
 
 TINY = Protocol(
@@ -160,3 +161,20 @@ def test_tuned_row_and_zoo_key_overrides(tmp_path):
     assert model("gae_reinforce_tuned", Protocol()).env.num_envs == 8  # the entry's own
     report = model("reinforce", Protocol(extra={"normalize": True}))
     assert report.get_vec_normalize_env() is not None
+
+
+def test_the_final_score_is_the_mean_of_the_last_three_evaluations(results, tmp_path):
+    # A copy of one finished run whose curve is replaced by a hand-made one: its best weights scored 100
+    run = tmp_path / "runs" / "reinforce" / "seed0"
+    run.mkdir(parents=True)
+    result = {**json.loads((results / "runs" / "reinforce" / "seed0" / "result.json").read_text()), "performance": 100.0}
+    (run / "result.json").write_text(json.dumps(result))
+    curve = [[0.0, 20.0], [100.0, 100.0], [70.0, 90.0], [80.0, 80.0], [60.0, 80.0]]  # 2 episodes an evaluation
+    np.savez(run / "evaluations.npz", timesteps=np.arange(5) * 200, results=np.array(curve), ep_lengths=np.ones((5, 2)))
+    (loaded,) = load_runs(tmp_path)
+    assert loaded["final"] == pytest.approx(np.mean([70, 90, 80, 80, 60, 80])) and loaded["kept"] is False  # 76.7 < 80
+    table = write_table(tmp_path)
+    assert "| 77 ± 0 | 0/1 |" in table and "final" in (tmp_path / "results.csv").read_text().splitlines()[0]
+    curve[2] = [90.0, 90.0]
+    np.savez(run / "evaluations.npz", timesteps=np.arange(5) * 200, results=np.array(curve), ep_lengths=np.ones((5, 2)))
+    assert load_runs(tmp_path)[0]["kept"] is True and "| 80 ± 0 | 1/1 |" in write_table(tmp_path)  # 80 = 0.8 x 100

@@ -13,7 +13,13 @@ from sb3_hopper import registry
 from sb3_hopper.experiments.protocol import run_dir
 
 RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
-                  "best_eval_mean", "auc", "auc_normalized", "evaluations", "train_seconds")  # fmt: skip
+                  "best_eval_mean", "final", "kept", "auc", "auc_normalized", "evaluations", "train_seconds")  # fmt: skip
+
+# What a user who keeps the last model gets, beside the best weights' performance: "final" is the mean return of the
+# last FINAL_EVALUATIONS periodic evaluations of a run, and a run "kept" what it learned when its final is at least
+# KEPT x its performance (issue 16's criterion). Both come from evaluations.npz when the run is loaded.
+FINAL_EVALUATIONS = 3
+KEPT = 0.8
 
 
 # The report does not state its AUC's unit; its figures fit numpy.trapz of the mean return over timesteps divided by
@@ -36,9 +42,14 @@ def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
         return None, f"result.json lacks {', '.join(missing)}"
     try:
         with np.load(folder / "evaluations.npz") as data:
-            data["timesteps"], data["results"]
+            results = data["results"] if len(data["timesteps"]) == len(data["results"]) else None
     except (OSError, ValueError, KeyError) as error:
         return None, f"evaluations.npz is unreadable ({type(error).__name__})"
+    if results is None:
+        return None, "evaluations.npz is not a curve (its timesteps and results differ in length)"
+    if len(results):
+        result["final"] = float(np.mean(results[-FINAL_EVALUATIONS:]))
+        result["kept"] = bool(result["final"] >= KEPT * result["performance"])
     return result, None
 
 
@@ -109,21 +120,26 @@ def write_table(out: Path) -> str:
         "",
         "| algorithm | seeds | performance (mean ± std over seeds) | performance IQM [95% CI] "
         "| sample efficiency: AUC normalized = average return over the curve (mean ± std) "
-        "| AUC in the report's unit: return x steps / 1e6 (mean ± std) | report: performance "
+        "| AUC in the report's unit: return x steps / 1e6 (mean ± std) "
+        f"| final: mean of the last {FINAL_EVALUATIONS} evaluations (mean ± std) "
+        f"| seeds with final ≥ {KEPT} x performance | report: performance "
         "| report: AUC (unit unstated; return x steps / 1e6 fits it) |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, row_runs in by_row.items():
         row = registry.REGISTRY.get(name)
         performance = [run["performance"] for run in row_runs]
         normalized = [run["auc_normalized"] for run in row_runs]
         auc = [run["auc"] / AUC_UNIT for run in row_runs]
+        final = [run["final"] for run in row_runs if "final" in run]
+        kept = sum(run.get("kept", False) for run in row_runs)
         iqm, low, high = iqm_ci(performance)
         report = row.report if row is not None else None
         lines.append(
             f"| {row.label if row else name} | {len(row_runs)} | {np.mean(performance):.0f} ± {np.std(performance):.0f} | "
             f"{iqm:.0f} [{low:.0f}, {high:.0f}] | {np.mean(normalized):.0f} ± {np.std(normalized):.0f} | "
             f"{np.mean(auc):.1f} ± {np.std(auc):.1f} | "
+            f"{f'{np.mean(final):.0f} ± {np.std(final):.0f}' if final else '-'} | {kept}/{len(row_runs)} | "
             + (f"{report[0]:.0f} ± {report[1]:.0f} | {report[2]:.0f} ± {report[3]:.0f} |" if report else "- | - |")
         )
     text = "\n".join(lines) + "\n"
