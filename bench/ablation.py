@@ -7,6 +7,13 @@ and not adopted. Each variant is a ``reproduce`` folder (``OUT/<variant>/``: run
 
     python bench/ablation.py gae_reinforce_tuned --out docs/results/ablation_gae_reinforce_100k
 
+``--screen stability`` runs instead the tuned entry and the candidate fixes for its long runs (issue 16: a policy
+that keeps what it learns), one change each, scored also by the final policy (the mean of the last 3
+evaluations) and, with ``--diagnostics-freq``, measuring the updates (``diagnostics_ROW.png`` in each folder):
+
+    python bench/ablation.py gae_reinforce_tuned --screen stability --out docs/results/stability_1m/gae_reinforce_tuned \
+        --timesteps 1000000 --eval-freq 10000 --eval-episodes 10 --final-episodes 50 --diagnostics-freq 10000
+
 All (variant, seed) runs share one pool of ``--workers`` processes (``reproduce``'s ``run_jobs``); a rerun
 skips the runs already there.
 """
@@ -24,7 +31,7 @@ import numpy as np
 from sb3_hopper import registry
 from sb3_hopper.callbacks import EVAL_ENVS
 from sb3_hopper.experiments.protocol import Protocol
-from sb3_hopper.experiments.report import load_runs, write_plot, write_table
+from sb3_hopper.experiments.report import FINAL_EVALUATIONS, KEPT, load_runs, write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.experiments.reproduce import run_jobs, start
 
 # variant name -> (what it changes, the row it trains, its overrides of the row's entry)
@@ -80,14 +87,53 @@ def variants(tuned: str) -> dict[str, Variant]:
     return table
 
 
+# Candidate fixes for the long runs of each tuned entry, one change each (issue 16's list): the curve falls after a
+# good policy is found, so each one either shrinks the late updates or keeps the policy from collapsing its std
+_LR_DECAY = {"learning_rate": "lin_1e-3", "critic_learning_rate": "lin_1e-3"}
+STABILITY: dict[str, dict[str, dict[str, Any]]] = {
+    "gae_reinforce_tuned": {
+        "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
+        "8 envs x 32 steps (256 transitions an update)": {"n_steps": 32},
+        "std floor: log-std bounds (-2, 2)": {"policy_kwargs": "dict(log_std_init=-0.5, log_std_bounds=(-2.0, 2.0))"},
+        "entropy bonus 0.01": {"ent_coef": 0.01},
+    },
+    "reinforce_tuned": {
+        "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
+        "8 complete episodes an update": {"n_episodes": 8},
+    },
+    "one_step_ac_tuned": {
+        "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
+        "entropy bonus 0.01": {"ent_coef": 0.01},
+    },
+    "one_step_ac_online_tuned": {
+        "learning rates decayed linearly to 0 (lin_3e-4, lin_1e-3)": {
+            "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3"},
+        "std floor: log-std bounds (-2, 2)": {"policy_kwargs": "dict(log_std_bounds=(-2.0, 2.0))"},
+    },
+}  # fmt: skip
+
+
+def stability_variants(tuned: str) -> dict[str, Variant]:
+    """The ``tuned`` entry as it is, and each candidate fix of :data:`STABILITY` on top of it alone."""
+    table: dict[str, Variant] = {"tuned": ("the tuned entry", tuned, {})}
+    for index, (change, overrides) in enumerate(STABILITY.get(tuned, {}).items()):
+        table[f"fix{index}"] = (f"tuned + {change}", tuned, overrides)
+    return table
+
+
 def summary(runs: list[dict[str, Any]]) -> dict[str, float]:
-    """Seeds, and mean and std over them of the performance and the normalized AUC."""
+    """Seeds, and mean and std over them of the performance, the final policy's score and the normalized AUC, and
+    how many seeds kept what they learned (final >= 0.8 x performance)."""
     performance = [run["performance"] for run in runs]
+    final = [run["final"] for run in runs]
     normalized = [run["auc_normalized"] for run in runs]
     return {
         "seeds": len(runs),
         "performance": float(np.mean(performance)),
         "performance_std": float(np.std(performance)),
+        "final": float(np.mean(final)),
+        "final_std": float(np.std(final)),
+        "kept": sum(run["kept"] for run in runs),
         "auc_normalized": float(np.mean(normalized)),
         "auc_normalized_std": float(np.std(normalized)),
     }
@@ -105,9 +151,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-envs", type=int, default=EVAL_ENVS, help="evaluation envs at once (1: as before them)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--only", nargs="+", default=None, help="run these variants only (default: all)")
+    parser.add_argument(
+        "--screen",
+        choices=("ablation", "stability"),
+        default="ablation",
+        help="the leave-one-out ablation, or the candidate fixes for long runs (default: ablation)",
+    )
+    parser.add_argument("--diagnostics-freq", type=int, default=0, help="measure an update every N steps (0: none)")
     args = parser.parse_args(argv)
 
-    table = variants(args.tuned)
+    table = variants(args.tuned) if args.screen == "ablation" else stability_variants(args.tuned)
     chosen = {name: table[name] for name in (args.only or table)}
     base = Protocol(
         timesteps=args.timesteps,
@@ -116,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         final_episodes=args.final_episodes,
         seeds=tuple(args.seeds),
         eval_envs=args.eval_envs,
+        diagnostics_freq=args.diagnostics_freq,
     )
     protocols = {name: replace(base, rows=(row,), extra=overrides) for name, (_, row, overrides) in chosen.items()}
     # Each variant's folder gets its protocol.json; only its missing runs are run
@@ -138,28 +192,32 @@ def main(argv: list[str] | None = None) -> int:
             continue
         write_table(folder)
         write_plot(folder)
+        write_diagnostics_plots(folder)
         rows.append({"variant": name, "change": table[name][0], "overrides": json.dumps(table[name][2]), **summary(runs)})
     tuned = next((row for row in rows if row["variant"] == "tuned"), None)
     with open(args.out / "ablation.csv", "w", newline="") as file:
         writer = csv.DictWriter(file, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
+    title = "Ablation" if args.screen == "ablation" else "Stability screen (candidate fixes for long runs)"
     lines = [
-        f"# Ablation of {args.tuned} on {base.env_id}",
+        f"# {title} of {args.tuned} on {base.env_id}",
         "",
         f"{args.timesteps} steps a run, seeds {' '.join(map(str, args.seeds))}; evaluation of {args.eval_episodes} "
         f"deterministic episodes every {args.eval_freq} steps and at the start; performance = the best weights over "
-        f"{args.final_episodes} episodes. Mean ± std over seeds; the difference is from the tuned entry.",
+        f"{args.final_episodes} episodes; final = the mean of the last {FINAL_EVALUATIONS} evaluations, kept = the "
+        f"seeds whose final is at least {KEPT} x their performance. Mean ± std over seeds; the difference is from the "
+        "tuned entry.",
         "",
-        "| variant | change | seeds | performance | AUC normalized | AUC normalized - tuned |",
-        "|---|---|---|---|---|---|",
+        "| variant | change | seeds | performance | final | kept | AUC normalized | AUC normalized - tuned |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         delta = f"{row['auc_normalized'] - tuned['auc_normalized']:+.0f}" if tuned and row is not tuned else ""
         lines.append(
             f"| {row['variant']} | {row['change']} `{row['overrides']}` | {row['seeds']} | "
-            f"{row['performance']:.0f} ± {row['performance_std']:.0f} | "
-            f"{row['auc_normalized']:.0f} ± {row['auc_normalized_std']:.0f} | {delta} |"
+            f"{row['performance']:.0f} ± {row['performance_std']:.0f} | {row['final']:.0f} ± {row['final_std']:.0f} | "
+            f"{row['kept']}/{row['seeds']} | {row['auc_normalized']:.0f} ± {row['auc_normalized_std']:.0f} | {delta} |"
         )
     (args.out / "ablation.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
