@@ -173,6 +173,7 @@ def test_the_final_score_is_the_mean_of_the_last_three_evaluations(results, tmp_
     np.savez(run / "evaluations.npz", timesteps=np.arange(5) * 200, results=np.array(curve), ep_lengths=np.ones((5, 2)))
     (loaded,) = load_runs(tmp_path)
     assert loaded["final"] == pytest.approx(np.mean([70, 90, 80, 80, 60, 80])) and loaded["kept"] is False  # 76.7 < 80
+    assert loaded["best_eval_at"] == 200  # the second evaluation, the first with the best mean
     table = write_table(tmp_path)
     assert "| 77 ± 0 | 0/1 |" in table and "final" in (tmp_path / "results.csv").read_text().splitlines()[0]
     curve[2] = [90.0, 90.0]

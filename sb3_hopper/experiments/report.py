@@ -13,11 +13,13 @@ from sb3_hopper import registry
 from sb3_hopper.experiments.protocol import run_dir
 
 RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
-                  "best_eval_mean", "final", "kept", "auc", "auc_normalized", "evaluations", "train_seconds")  # fmt: skip
+                  "best_eval_mean", "best_eval_at", "final", "kept", "auc", "auc_normalized", "evaluations",
+                  "train_seconds")  # fmt: skip
 
 # What a user who keeps the last model gets, beside the best weights' performance: "final" is the mean return of the
 # last FINAL_EVALUATIONS periodic evaluations of a run, and a run "kept" what it learned when its final is at least
-# KEPT x its performance (issue 16's criterion). Both come from evaluations.npz when the run is loaded.
+# KEPT x its performance (issue 16's criterion); "best_eval_at" is the timestep of the best periodic evaluation (the
+# best weights'). All three come from evaluations.npz when the run is loaded.
 FINAL_EVALUATIONS = 3
 KEPT = 0.8
 
@@ -42,13 +44,16 @@ def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
         return None, f"result.json lacks {', '.join(missing)}"
     try:
         with np.load(folder / "evaluations.npz") as data:
-            results = data["results"] if len(data["timesteps"]) == len(data["results"]) else None
+            timesteps = data["timesteps"]
+            results = data["results"] if len(timesteps) == len(data["results"]) else None
     except (OSError, ValueError, KeyError) as error:
         return None, f"evaluations.npz is unreadable ({type(error).__name__})"
     if results is None:
         return None, "evaluations.npz is not a curve (its timesteps and results differ in length)"
     if len(results):
-        result["final"] = float(np.mean(results[-FINAL_EVALUATIONS:]))
+        means = results.reshape(len(results), -1).mean(axis=1)
+        result["best_eval_at"] = int(timesteps[int(np.argmax(means))])  # the first best, as EvalCallback saves it
+        result["final"] = float(np.mean(means[-FINAL_EVALUATIONS:]))
         result["kept"] = bool(result["final"] >= KEPT * result["performance"])
     return result, None
 
