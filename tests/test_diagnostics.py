@@ -38,6 +38,8 @@ def test_measuring_changes_nothing_that_is_trained(cls, kwargs, tmp_path):
     steps = [float(row["timesteps"]) for row in rows]
     # One measurement at the first rollout end on or after each multiple of 300 steps
     assert steps == sorted(steps) and [step // 300 for step in steps] == sorted({step // 300 for step in steps})
+    if cls is GAEReinforce:  # rollouts of 128 steps; the last update of learn() is measured at its end
+        assert steps == [128, 384, 640, 1024, 1280, 1536]
     assert all(float(row["kl"]) >= 0 and float(row["std_min"]) <= float(row["std_mean"]) <= float(row["std_max"])
                for row in rows)  # fmt: skip
 

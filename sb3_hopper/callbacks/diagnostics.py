@@ -116,6 +116,13 @@ class PolicyDiagnosticsCallback(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         # Right after an update (SB3 calls train() between two rollouts): measure what it did
+        self._complete()
+
+    def _on_training_end(self) -> None:
+        # learn() ends with an update (after its last rollout): measure that one too
+        self._complete()
+
+    def _complete(self) -> None:
         if self._pending is None:
             return
         row, states, before = self._pending
