@@ -96,19 +96,24 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "8 envs x 32 steps (256 transitions an update)": {"n_steps": 32},
         "std floor: log-std bounds (-2, 2)": {"policy_kwargs": "dict(log_std_init=-0.5, log_std_bounds=(-2.0, 2.0))"},
         "entropy bonus 0.01": {"ent_coef": 0.01},
+        # The first screen's diagnostics (seed 0): 44% of the action means outside the bounds at 80k steps, 88% at 1M
+        "action mean squashed into the bounds": {"policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True)"},
     },
     "reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
         "8 complete episodes an update": {"n_episodes": 8},
+        "action mean squashed into the bounds": {"policy_kwargs": "dict(squash_mean=True)"},
     },
     "one_step_ac_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
         "entropy bonus 0.01": {"ent_coef": 0.01},
+        "action mean squashed into the bounds": {"policy_kwargs": "dict(squash_mean=True)"},
     },
     "one_step_ac_online_tuned": {
         "learning rates decayed linearly to 0 (lin_3e-4, lin_1e-3)": {
             "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3"},
         "std floor: log-std bounds (-2, 2)": {"policy_kwargs": "dict(log_std_bounds=(-2.0, 2.0))"},
+        "action mean squashed into the bounds": {"policy_kwargs": "dict(squash_mean=True)"},
     },
 }  # fmt: skip
 

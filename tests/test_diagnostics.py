@@ -150,3 +150,26 @@ def test_reproduce_measures_the_on_policy_rows_and_reuses_runs_made_without():
     assert run_spec("sac_auto", 0, replace(protocol, sac_backend="sbx")).diagnostics_freq == 0
     made_without = spec_record(run_spec("gae_reinforce", 0, Protocol()))
     assert record_differences(made_without, spec_record(run_spec("gae_reinforce", 0, protocol))) == []
+
+
+def test_a_squashed_mean_stays_inside_the_action_bounds(tmp_path):
+    model = GAEReinforce("MlpPolicy", "Pendulum-v1", n_steps=64, seed=0, policy_kwargs={"squash_mean": True})
+    with th.no_grad():
+        model.policy.action_net.bias.fill_(50.0)  # far above Pendulum's bound of 2 unsquashed
+    obs = th.as_tensor(np.random.default_rng(0).normal(size=(16, 3)), dtype=th.float32)
+    mean = model.policy.get_distribution(obs).distribution.mean
+    assert th.all(mean <= 2.0) and th.allclose(mean, th.full_like(mean, 2.0))  # center 0 + half range 2 x tanh(~50)
+    diagnostics = PolicyDiagnosticsCallback(64, n_states=64)
+    model.learn(128, callback=diagnostics)
+    assert all(row["out_of_bounds"] == 0.0 for row in diagnostics.rows)
+    model.save(tmp_path / "model.zip")
+    loaded = GAEReinforce.load(tmp_path / "model.zip")
+    assert loaded.policy.squash_mean
+    np.testing.assert_allclose(
+        loaded.predict(obs.numpy(), deterministic=True)[0], model.predict(obs.numpy(), deterministic=True)[0]
+    )
+
+
+def test_squash_mean_needs_finite_bounds():
+    with pytest.raises(ValueError, match="squash_mean=True is invalid for the action space Discrete"):
+        GAEReinforce("MlpPolicy", "CartPole-v1", policy_kwargs={"squash_mean": True})

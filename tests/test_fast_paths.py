@@ -42,6 +42,8 @@ def test_fast_rollout_learns_the_same_parameters_as_the_distribution_path(config
         {},
         {"state_dependent_std": False, "log_std_init": -0.7},
         {"activation_fn": nn.ReLU, "net_arch": [32, 16, 8]},
+        {"squash_mean": True},
+        {"squash_mean": True, "state_dependent_std": False},
     ],
 )
 def test_numpy_actor_draws_the_distribution_paths_actions(policy_kwargs):

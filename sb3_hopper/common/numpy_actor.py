@@ -74,6 +74,7 @@ class NumpyGaussianActor:
         log_std: tuple[np.ndarray, np.ndarray] | np.ndarray,
         log_std_bounds: tuple[float, float],
         action_shape: tuple[int, ...],
+        mean_bounds: tuple[np.ndarray, np.ndarray] | None = None,
     ):
         self._params = params
         self._pointers = [param.data_ptr() for param in params]
@@ -82,6 +83,7 @@ class NumpyGaussianActor:
         self._log_std = log_std
         self._low, self._high = log_std_bounds
         self._action_shape = action_shape
+        self._mean_bounds = mean_bounds  # (center, half range) of a squashed mean
 
     @classmethod
     def build(cls, policy: "PGActorCriticPolicy") -> "NumpyGaussianActor | None":
@@ -123,7 +125,10 @@ class NumpyGaussianActor:
                 log_std = view(policy.log_std)
         except TypeError:  # a layer without bias, or not float32
             return None
-        return cls(params, layers, mean, log_std, policy._log_std_bounds, policy.action_space.shape)  # type: ignore[arg-type]
+        mean_bounds = None
+        if policy.squash_mean:
+            mean_bounds = (policy.mean_center.numpy(), policy.mean_scale.numpy())
+        return cls(params, layers, mean, log_std, policy._log_std_bounds, policy.action_space.shape, mean_bounds)  # type: ignore[arg-type]
 
     def valid(self) -> bool:
         """Whether the views still show the parameters (False once a parameter's storage was replaced)."""
@@ -135,6 +140,8 @@ class NumpyGaussianActor:
         for layer in self._layers:
             latent = latent @ layer[0] + layer[1] if isinstance(layer, tuple) else layer(latent)
         mean = latent @ self._mean[0] + self._mean[1]
+        if self._mean_bounds is not None:
+            mean = self._mean_bounds[0] + self._mean_bounds[1] * np.tanh(mean)
         if isinstance(self._log_std, tuple):
             std = np.exp(np.clip(features @ self._log_std[0] + self._log_std[1], self._low, self._high))
         else:

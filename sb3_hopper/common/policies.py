@@ -53,6 +53,10 @@ class PGActorCriticPolicy(ActorCriticPolicy):
     :param state_dependent_std: Whether the log standard deviation is a linear function of the state
         (the report's policy) or a state-independent parameter (SB3's default)
     :param log_std_bounds: Bounds ``(low, high)`` the state-dependent log standard deviation is clamped to
+    :param squash_mean: Whether the Gaussian's mean is squashed into the action bounds,
+        ``center + half_range * tanh(action_net(latent))`` (a Box with finite bounds only). Unsquashed, the
+        mean can drift far outside the bounds, where the clipped action no longer moves with it
+        (``PolicyDiagnosticsCallback``'s ``out_of_bounds``); the samples are still clipped by the algorithm
     :param features_extractor_class: Features extractor to use.
     :param features_extractor_kwargs: Keyword arguments
         to pass to the features extractor.
@@ -66,6 +70,10 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         (default for Adam: ``eps=1e-5`` as SB3, and ``fused=True`` with torch 2.4 or newer)
     """
 
+    # A squashed mean's center and half range (buffers, with squash_mean only)
+    mean_center: th.Tensor
+    mean_scale: th.Tensor
+
     def __init__(
         self,
         observation_space: spaces.Space,
@@ -78,6 +86,7 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         log_std_init: float = 0.0,
         state_dependent_std: bool = True,
         log_std_bounds: tuple[float, float] = (-5.0, 2.0),
+        squash_mean: bool = False,
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         share_features_extractor: bool = True,
@@ -96,6 +105,15 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         low, high = (float(bound) for bound in log_std_bounds)
         if not low < high:
             raise ValueError(f"log_std_bounds={log_std_bounds!r} is invalid: expected (low, high) with low < high")
+        self.squash_mean = squash_mean
+        if squash_mean and not (
+            isinstance(action_space, spaces.Box)
+            and np.all(np.isfinite(action_space.low))
+            and np.all(np.isfinite(action_space.high))
+        ):
+            raise ValueError(
+                f"squash_mean=True is invalid for the action space {action_space}: accepted is a Box with finite bounds"
+            )
         # Read by _build(), which the parent constructor calls
         self._state_dependent_std = state_dependent_std
         # The rollout's actor in NumPy (rollout_actions), built at its first use
@@ -134,7 +152,9 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         data = super()._get_constructor_parameters()
         for key in ("use_sde", "squash_output", "full_std", "use_expln"):
             data.pop(key, None)
-        data.update(state_dependent_std=self._state_dependent_std, log_std_bounds=self._log_std_bounds)
+        data.update(
+            state_dependent_std=self._state_dependent_std, log_std_bounds=self._log_std_bounds, squash_mean=self.squash_mean
+        )
         return data
 
     def _build(self, lr_schedule: Schedule) -> None:
@@ -146,6 +166,10 @@ class PGActorCriticPolicy(ActorCriticPolicy):
             self.log_std_net = nn.Linear(self.features_dim, self.action_dist.action_dim)
             nn.init.zeros_(self.log_std_net.weight)
             nn.init.constant_(self.log_std_net.bias, self.log_std_init)
+        if self.squash_mean:
+            low, high = (th.as_tensor(bound, dtype=th.float32) for bound in (self.action_space.low, self.action_space.high))  # type: ignore[attr-defined]
+            self.register_buffer("mean_center", (high + low) / 2, persistent=False)
+            self.register_buffer("mean_scale", (high - low) / 2, persistent=False)
         # The parent built one optimizer over every parameter: the actor's optimizer holds the actor's only
         self.optimizer = self.optimizer_class(self.actor_parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
 
@@ -163,6 +187,10 @@ class PGActorCriticPolicy(ActorCriticPolicy):
 
     def _distribution_from_features(self, pi_features: th.Tensor) -> Distribution:
         latent_pi = self.mlp_extractor.forward_actor(pi_features)
+        if self.squash_mean:  # the mean inside the action bounds
+            mean_actions = self.mean_center + self.mean_scale * th.tanh(self.action_net(latent_pi))
+            log_std = self.log_std_net(pi_features).clamp(*self._log_std_bounds) if self.state_dependent_std else self.log_std
+            return self.action_dist.proba_distribution(mean_actions, log_std)  # type: ignore[call-arg]
         if self.state_dependent_std:
             mean_actions = self.action_net(latent_pi)
             log_std = self.log_std_net(pi_features).clamp(*self._log_std_bounds)
