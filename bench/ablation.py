@@ -96,7 +96,7 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "8 envs x 32 steps (256 transitions an update)": {"n_steps": 32},
         "std floor: log-std bounds (-2, 2)": {"policy_kwargs": "dict(log_std_init=-0.5, log_std_bounds=(-2.0, 2.0))"},
         "entropy bonus 0.01": {"ent_coef": 0.01},
-        # The first screen's diagnostics (seed 0): 44% of the action means outside the bounds at 80k steps, 88% at 1M
+        # The first screen's diagnostics (seed 0): 44% of the action means outside the bounds at 80k steps, 91% at 990k
         "action mean squashed into the bounds": {"policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True)"},
     },
     "reinforce_tuned": {
