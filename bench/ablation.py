@@ -98,6 +98,9 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "entropy bonus 0.01": {"ent_coef": 0.01},
         # The first screen's diagnostics (seed 0): 44% of the action means outside the bounds at 80k steps, 91% at 990k
         "action mean squashed into the bounds": {"policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True)"},
+        # The two that helped the final score in the first screen, together
+        "8 envs x 32 steps and the squashed mean": {
+            "n_steps": 32, "policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True)"},
     },
     "reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
