@@ -26,8 +26,7 @@ COLUMNS = (
     "policy_loss", "entropy_loss", "value_loss", "explained_variance", "grad_norm", "critic_grad_norm",
     "learning_rate",
 )  # fmt: skip
-_TRAIN_KEYS = ("policy_loss", "entropy_loss", "value_loss", "explained_variance", "grad_norm", "critic_grad_norm",
-               "learning_rate")  # fmt: skip
+_TRAIN_KEYS = COLUMNS[COLUMNS.index("policy_loss") :]  # read from the logger as train/KEY
 
 
 class PolicyDiagnosticsCallback(BaseCallback):

@@ -187,15 +187,13 @@ class PGActorCriticPolicy(ActorCriticPolicy):
 
     def _distribution_from_features(self, pi_features: th.Tensor) -> Distribution:
         latent_pi = self.mlp_extractor.forward_actor(pi_features)
+        if not (self.state_dependent_std or self.squash_mean):
+            return self._get_action_dist_from_latent(latent_pi)  # SB3's
+        mean_actions = self.action_net(latent_pi)
         if self.squash_mean:  # the mean inside the action bounds
-            mean_actions = self.mean_center + self.mean_scale * th.tanh(self.action_net(latent_pi))
-            log_std = self.log_std_net(pi_features).clamp(*self._log_std_bounds) if self.state_dependent_std else self.log_std
-            return self.action_dist.proba_distribution(mean_actions, log_std)  # type: ignore[call-arg]
-        if self.state_dependent_std:
-            mean_actions = self.action_net(latent_pi)
-            log_std = self.log_std_net(pi_features).clamp(*self._log_std_bounds)
-            return self.action_dist.proba_distribution(mean_actions, log_std)  # type: ignore[call-arg]
-        return self._get_action_dist_from_latent(latent_pi)
+            mean_actions = self.mean_center + self.mean_scale * th.tanh(mean_actions)
+        log_std = self.log_std_net(pi_features).clamp(*self._log_std_bounds) if self.state_dependent_std else self.log_std
+        return self.action_dist.proba_distribution(mean_actions, log_std)  # type: ignore[call-arg]
 
     def _split_features(self, obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
         features = self.extract_features(obs)
