@@ -263,8 +263,8 @@ def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, RunOptions, Path]
         algo, env_id, config_path = config["algo"], config["env"], config.get("config")
     except (yaml.YAMLError, TypeError, KeyError, AttributeError) as error:
         raise ConfigError(f"{str(config_file)!r} is not the config.yml of a run ({type(error).__name__}: {error})") from None
-    entry = load_entry(algo, env_id, config_path, hyperparams)
     options = RunOptions(vec_env=config.get("vec_env", "dummy"), engine=config.get("sac_backend", "sb3"), device=device)
+    entry = load_entry(algo, env_id, config_path, hyperparams, engine=options.engine)
     cls = entry.algo_class(options)
     try:
         model = cls.load(model_path, device=device)

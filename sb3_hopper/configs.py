@@ -158,6 +158,7 @@ def load_entry(
     config: str | Path | None = None,
     overrides: dict[str, Any] | None = None,
     trusted: Sequence[str] = (),
+    engine: str = "sb3",
 ) -> ZooEntry:
     """
     Read and check the entry of ``env_id`` for ``algo``.
@@ -167,11 +168,13 @@ def load_entry(
     :param config: a YAML file in zoo format (default: the packaged file of ``algo``)
     :param overrides: keys that replace or add to the entry (``-p key=value`` on the command line)
     :param trusted: packages whose classes ``env_wrapper`` and ``callback`` may name, besides ``TRUSTED_PACKAGES``
+    :param engine: the SAC engine whose class checks the hyperparameters of a SAC entry (``"sbx"``: ``ReportSBXSAC``,
+        which takes SBX's arguments such as ``weight_init``); other entries ignore it
     :return: the checked entry
     :raises ConfigError: no entry for ``env_id`` (the error lists the entries), an unknown
         hyperparameter, a string where a number belongs, a malformed ``policy_kwargs``...
     """
-    cls = check_algo(algo).algo_class
+    cls = registry.on_engine(check_algo(algo).name, engine).algo_class
     path = Path(config) if config is not None else config_path(algo)
     data = read_config(path)
     if env_id not in data:

@@ -17,6 +17,7 @@ Evaluation envs: the periodic ones from ``seed + 10_000`` on, the final ones fro
 
 import importlib.metadata
 import json
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -25,6 +26,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch as th
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -48,6 +50,7 @@ RESULT_KEYS = (
     "weights",  # the weights the final evaluation scored: "best" (best periodic evaluation) or "final"
     "performance", "performance_std", "final_episodes", "eval_envs",
     "best_eval_mean", "auc", "auc_normalized", "evaluations", "versions",
+    "threads",  # torch's intra-op threads, and XLA's flags on the SBX engine (None: JAX's own pool)
     "spec",  # what the run was made under (spec_record): reproduce reuses a run only when it matches
 )  # fmt: skip
 _PACKAGES = ("sb3-hopper", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")
@@ -137,7 +140,7 @@ def load_spec_entry(spec: RunSpec) -> ZooEntry | None:
     """The checked config entry of the run, with its overrides; None for an SB3 baseline (no entry)."""
     if spec.record.family == SB3_BASELINE:
         return None
-    return load_entry(spec.algo, spec.env_id, spec.config, spec.overrides, trusted=spec.trusted)
+    return load_entry(spec.algo, spec.env_id, spec.config, spec.overrides, trusted=spec.trusted, engine=spec.options.engine)
 
 
 def make_eval_env(spec: RunSpec, entry: ZooEntry | None, seed: int, episodes: int) -> VecEnv:
@@ -181,6 +184,14 @@ def versions(record: Algo) -> dict[str, str]:
             found[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
             continue
+    return found
+
+
+def threads(record: Algo) -> dict[str, Any]:
+    """The threads a run of ``record`` computed on: torch's count, and on the SBX engine the ``XLA_FLAGS`` JAX read."""
+    found: dict[str, Any] = {"torch": th.get_num_threads()}
+    if record.family == SAC and record.engine == "sbx":
+        found["xla_flags"] = os.environ.get("XLA_FLAGS")
     return found
 
 
@@ -310,6 +321,7 @@ def run(
         "auc_normalized": auc_normalized,
         "evaluations": len(evaluation.timesteps) if evaluated else 0,  # type: ignore[union-attr]
         "versions": versions(spec.record),
+        "threads": threads(spec.record),
         "spec": spec_record(spec),
     }
     (folder / "result.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -42,6 +42,7 @@ def test_every_file(results):
             assert {"result.json", "evaluations.npz", "evaluations.csv", "best_model.zip"} <= {p.name for p in run.iterdir()}
             result = json.loads((run / "result.json").read_text())
             assert result["evaluations"] == 3 and result["final_episodes"] == 2  # at 0, 200 and 400 steps
+            assert result["threads"] == {"torch": 1}  # each run on one thread (the workers share the cores)
     table = (results / "table.md").read_text()
     assert "REINFORCE without GAE" in table and "SAC, auto-tuned alpha" in table and "1508 ± 38" in table
     assert len((results / "results.csv").read_text().splitlines()) == 7
@@ -100,9 +101,44 @@ def test_dry_run_prints_the_plan(tmp_path, capsys):
     assert not (tmp_path / "runs").exists()
 
 
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("weight_init=torch", "override weight_init='torch' is taken by none of the rows reinforce, sac_auto"),
+        ("max_grad_norm=-1", "max_grad_norm=-1 is invalid: expected a positive number or None"),
+    ],
+    ids=["taken by no row", "rejected by a class"],
+)
+def test_a_bad_override_fails_before_anything_is_written(tmp_path, capsys, override, message):
+    # Else the first would be dropped from every run in silence, the second would fail in every run on its own
+    out = tmp_path / "out"
+    assert main(["reproduce", "--rows", "reinforce", "sac_auto", "--out", str(out), "-p", override]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not out.exists()
+
+
 def test_unknown_row(capsys):
     assert main(["reproduce", "--rows", "reinforce", "dqn", "--dry-run"]) == 2
     assert "unknown rows ['dqn']" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("preset", [None, "--xla_force_host_platform_device_count=1"])
+def test_a_run_gives_jax_one_thread_unless_told_otherwise(preset):
+    # JAX reads XLA_FLAGS when it starts: a fresh interpreter, where it has not
+    import os
+    import subprocess
+    import sys
+
+    env = {key: value for key, value in os.environ.items() if key != "XLA_FLAGS"}
+    if preset is not None:
+        env["XLA_FLAGS"] = preset
+    code = (
+        "import os, torch; from sb3_hopper.experiments.reproduce import one_thread; one_thread(); "
+        "print(torch.get_num_threads(), os.environ['XLA_FLAGS'])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    assert out.split(maxsplit=1) == ["1", f"{preset or reproduce_module.XLA_ONE_THREAD}\n"]
 
 
 def test_iqm_ci():

@@ -89,10 +89,12 @@ def test_cli_train_and_evaluate_on_sbx(tmp_path, capsys):
     args = ["train", "sac_auto", "--sac-backend", "sbx", "--timesteps", "300", "--eval-freq", "150", "--eval-episodes", "1"]
     args += ["--final-eval-episodes", "1", "--log-dir", str(tmp_path), "--verbose", "0"]
     args += ["-p", "start_steps=100", "learning_starts=100", "batch_size=32", "gradient_steps=5", "buffer_size=1000"]
+    args += ["weight_init=torch"]  # an argument of the SBX engine only: checked against its class, kept in config.yml
     assert main(args) == 0
     run_dir = tmp_path / "sac_auto_Hopper-v4_seed0"
     assert json.loads((run_dir / "result.json").read_text())["timesteps"] == 300
-    assert ReportSBXSAC.load(run_dir / "model.zip").backend == "sbx"
+    model = ReportSBXSAC.load(run_dir / "model.zip")
+    assert model.backend == "sbx" and model.weight_init == "torch"
     assert main(["evaluate", str(run_dir), "--episodes", "1"]) == 0
 
 
@@ -189,6 +191,11 @@ def test_reproduce_gives_the_sbx_engine_its_own_arguments():
     assert run_spec("sac_auto", 0, replace(protocol, sac_backend="sbx")).overrides == {"weight_init": "torch"}
     assert run_spec("sac_auto", 0, protocol).overrides == {}  # SB3's SAC has no such argument
     assert run_spec("gae_reinforce", 0, protocol).overrides == {"n_critic_updates": 5}
+    from sb3_hopper.run import build
+
+    _, env, model = build(run_spec("sac_auto", 0, replace(protocol, sac_backend="sbx", extra={"weight_init": "torch"})))
+    env.close()
+    assert isinstance(model, ReportSBXSAC) and model.weight_init == "torch"
 
 
 def test_a_non_finite_update_on_sbx_stops_and_keeps_the_finite_parameters(monkeypatch):

@@ -6,7 +6,9 @@ best weights, then evaluate them for ``final_episodes`` episodes on fresh envs: 
 that into the :class:`~sb3_hopper.run.RunSpec` of the run. A row is a record of :mod:`sb3_hopper.registry`.
 """
 
+import multiprocessing
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +18,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from sb3_hopper import registry
 from sb3_hopper.callbacks.auc_eval import EVAL_ENVS
 from sb3_hopper.configs import RunOptions
-from sb3_hopper.run import RunSpec, accepted_overrides
+from sb3_hopper.run import RunSpec, accepted_overrides, build
 
 ENV_ID = "Hopper-v4"
 
@@ -92,3 +94,30 @@ def parse_rows(names: Sequence[str]) -> tuple[str, ...]:
     if unknown:
         raise ValueError(f"unknown rows {unknown}: available are {', '.join(ROWS)}")
     return tuple(names)
+
+
+def check_protocol(protocol: Protocol) -> None:
+    """
+    Fail before anything is trained or written: an entry override (``-p``) that none of the rows takes (it would be
+    dropped from every run in silence), or a value that a row's entry or class rejects (else each run would fail on its
+    own). Each row's model is built once, untrained, in a child process: building the SBX engine's starts JAX, which
+    must not run in the parent that forks the workers.
+
+    :raises ValueError: naming the override or value and what is accepted
+    """
+    targets = {row: result_row(row, protocol) for row in protocol.rows}
+    for key, value in protocol.extra.items():
+        if not any(accepted_overrides(target, {key: value}) for target in targets.values()):
+            raise ValueError(
+                f"override {key}={value!r} is taken by none of the rows {', '.join(targets.values())}: "
+                f"expected an argument of one of their classes or a zoo key"
+                + (" (the SBX engine's own arguments need --sac-backend sbx)" if protocol.sac_backend == "sb3" else "")
+            )
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
+        pool.submit(_build_rows, protocol).result()  # re-raises the child's error here
+
+
+def _build_rows(protocol: Protocol) -> None:
+    for row in protocol.rows:
+        _, env, _ = build(run_spec(row, protocol.seeds[0], protocol))
+        env.close()

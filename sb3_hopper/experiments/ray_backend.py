@@ -15,7 +15,7 @@ from typing import Any
 
 from sb3_hopper import registry
 from sb3_hopper.common.extras import install_command, require
-from sb3_hopper.experiments.protocol import Protocol
+from sb3_hopper.experiments.protocol import Protocol, check_protocol
 from sb3_hopper.experiments.reproduce import finish, folder_lock, start, train_run
 from sb3_hopper.registry import SAC
 
@@ -59,6 +59,7 @@ def reproduce_ray(
         raise ValueError(f"max_retries={max_retries!r} is invalid: expected an integer >= 0")
     if sac_gpus < 0:
         raise ValueError(f"sac_gpus={sac_gpus!r} is invalid: expected a number >= 0")
+    check_protocol(protocol)
     ray = _import_ray()
     out = out.resolve()
     with folder_lock(out):

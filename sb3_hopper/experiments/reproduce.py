@@ -30,7 +30,7 @@ from typing import Any
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_hopper.experiments.protocol import Protocol, result_row, run_dir, run_spec
+from sb3_hopper.experiments.protocol import Protocol, check_protocol, result_row, run_dir, run_spec
 from sb3_hopper.experiments.report import load_result, write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.registry import SAC
 from sb3_hopper.run import build, record_differences, run, spec_record
@@ -75,13 +75,27 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     final = run_dir(out, result_row(row, protocol), seed)
     if (final / "result.json").is_file():
         return json.loads((final / "result.json").read_text())
-    th.set_num_threads(1)
+    one_thread()
     work = final.parent / f".{final.name}.tmp"
     shutil.rmtree(work, ignore_errors=True)
     result = run(run_spec(row, seed, protocol), work, callbacks=[CountSteps()], progress_bar=progress_bar)
     shutil.rmtree(final, ignore_errors=True)
     os.replace(work, final)  # the run appears whole, or not at all
     return result
+
+
+# XLA's flags for one thread (the SBX engine's JAX reads them when it starts)
+XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+def one_thread() -> None:
+    """
+    One compute thread for the run in this process: torch's, and JAX's when JAX has not started yet (``XLA_FLAGS``
+    set by the user are kept). Runs side by side on shared cores thrash with a pool of threads each.
+    """
+    th.set_num_threads(1)
+    if "jax" not in sys.modules:
+        os.environ.setdefault("XLA_FLAGS", XLA_ONE_THREAD)
 
 
 def _worker(row: str, seed: int, protocol: Protocol, out: str, progress_bar: bool = False) -> dict[str, Any]:
@@ -176,7 +190,7 @@ def folder_lock(out: Path) -> Iterator[None]:
 
 def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
     """Training steps per second of each row on a short run (SAC with its updates starting at once)."""
-    th.set_num_threads(1)
+    one_thread()
     rates = {}
     for row in protocol.rows:
         spec = run_spec(row, 0, protocol)
@@ -336,7 +350,9 @@ def reproduce(
     :return: the results of the runs (reused ones included); failures have an ``error`` key
     :raises ReproduceError: the folder is in use, or holds runs of another protocol (without ``redo``)
     :raises KeyboardInterrupt: on Ctrl-C, once the running runs are stopped (the message says how to resume)
+    :raises ValueError: an override that no row takes, or a value a row's entry rejects (before ``out`` is made)
     """
+    check_protocol(protocol)
     with folder_lock(out):
         todo, results = start(protocol, out, redo, echo)
         echo(f"{len(results)} runs already there, {len(todo)} to run on {workers or os.cpu_count()} workers")
@@ -376,6 +392,7 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
 
 def dry_run(protocol: Protocol, out: Path, workers: int | None, echo: Callable[[str], None] = print) -> None:
     """Print the runs still to do and an estimate of their training time from a short calibration."""
+    check_protocol(protocol)
     todo = [
         (row, seed)
         for row in protocol.rows
