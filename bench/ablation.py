@@ -90,6 +90,8 @@ def variants(tuned: str) -> dict[str, Variant]:
 # Candidate fixes for the long runs of each tuned entry, one change each (issue 16's list): the curve falls after a
 # good policy is found, so each one either shrinks the late updates or keeps the policy from collapsing its std
 _LR_DECAY = {"learning_rate": "lin_1e-3", "critic_learning_rate": "lin_1e-3"}
+# The GAE entry's best of the first 1M screen: 8 envs x 32 steps and the squashed mean
+_GAE_BEST = {"n_steps": 32, "policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True)"}
 STABILITY: dict[str, dict[str, dict[str, Any]]] = {
     "gae_reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
@@ -99,8 +101,13 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # The first screen's diagnostics (seed 0): 44% of the action means outside the bounds at 80k steps, 91% at 990k
         "action mean squashed into the bounds": {"policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True)"},
         # The two that helped the final score in the first screen, together
-        "8 envs x 32 steps and the squashed mean": {
-            "n_steps": 32, "policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True)"},
+        "8 envs x 32 steps and the squashed mean": _GAE_BEST,
+        # The 1M screen's best (fix5) still falls from its peaks with small, steady updates (median KL ~1e-3): the
+        # candidates that act late in training, on top of it
+        "8 envs x 32 steps, squashed mean, learning rates decayed linearly to 0": {**_GAE_BEST, **_LR_DECAY},
+        "8 envs x 32 steps, squashed mean, entropy bonus 0.01": {**_GAE_BEST, "ent_coef": 0.01},
+        "8 envs x 32 steps, squashed mean, log-std bounds (-2, 2)": {
+            **_GAE_BEST, "policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True, log_std_bounds=(-2.0, 2.0))"},
     },
     "reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
