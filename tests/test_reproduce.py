@@ -23,6 +23,8 @@ TINY = Protocol(
     rows=("reinforce", "one_step_ac", "sac_auto"),
     extra={"buffer_size": 2000, "start_steps": 100, "learning_starts": 100, "batch_size": 32, "gradient_steps": 5},
 )
+# TINY without its SAC overrides, for protocols of on-policy rows only (an override that no row takes is refused)
+ON_POLICY = {**TINY.__dict__, "extra": {}}
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +71,7 @@ def test_half_written_run_is_never_read_and_is_redone(results, tmp_path):
     out = tmp_path / "partial"
     (out / "runs" / "reinforce" / ".seed0.tmp").mkdir(parents=True)
     (out / "runs" / "reinforce" / ".seed0.tmp" / "evaluations.npz").write_text("half")
-    protocol = Protocol(**{**TINY.__dict__, "rows": ("reinforce",), "seeds": (0,)})
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
     assert reproduce_module.plan(protocol, out) == ([("reinforce", 0)], [])
     runs = reproduce(protocol, out, workers=1, echo=lambda _: None)
     assert runs[0]["row"] == "reinforce" and not (out / "runs" / "reinforce" / ".seed0.tmp").exists()
@@ -87,7 +89,7 @@ def test_a_failing_run_is_reported_and_the_others_go_on(tmp_path, monkeypatch):
 
     monkeypatch.setattr(sb3_hopper.run, "build", failing)
     messages = []
-    protocol = Protocol(**{**TINY.__dict__, "rows": ("one_step_ac",)})
+    protocol = Protocol(**{**ON_POLICY, "rows": ("one_step_ac",)})
     runs = reproduce(protocol, tmp_path, workers=1, echo=messages.append)
     assert [("error" in run) for run in runs] == [False, True]
     assert any("one_step_ac seed 1 failed" in message and "boom" in message for message in messages)
@@ -152,13 +154,13 @@ def test_runs_report_their_steps_to_the_progress_counter(tmp_path, monkeypatch):
 
     counter = multiprocessing.Value("q", 0)
     monkeypatch.setattr(reproduce_module, "_STEPS", counter)
-    protocol = Protocol(**{**TINY.__dict__, "rows": ("one_step_ac",), "seeds": (0,), "timesteps": 1200})
+    protocol = Protocol(**{**ON_POLICY, "rows": ("one_step_ac",), "seeds": (0,), "timesteps": 1200})
     reproduce_module.train_run("one_step_ac", 0, protocol, tmp_path)
     assert 1000 <= counter.value <= 1200  # reported every 500 steps
 
 
 def test_an_sb3_row_under_the_same_protocol(tmp_path):
-    protocol = Protocol(**{**TINY.__dict__, "rows": ("a2c",), "seeds": (0,)})
+    protocol = Protocol(**{**ON_POLICY, "rows": ("a2c",), "seeds": (0,)})
     (result,) = reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
     assert result["row"] == "a2c" and result["evaluations"] == 3
     assert "SB3 A2C (its defaults)" in (tmp_path / "table.md").read_text()
@@ -180,7 +182,7 @@ def test_tuned_row_and_zoo_key_overrides(tmp_path):
     # A tuned row trains its own entry (8 envs, VecNormalize); -p overrides reach the zoo keys too
     protocol = Protocol(
         timesteps=256, eval_freq=128, eval_episodes=1, final_episodes=1, seeds=(0,),
-        rows=("gae_reinforce_tuned",), extra={"n_envs": 2, "buffer_size": 10},
+        rows=("gae_reinforce_tuned",), extra={"n_envs": 2},
     )  # fmt: skip
     runs = reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
     assert not any("error" in run for run in runs)

@@ -9,7 +9,7 @@ that into the :class:`~sb3_hopper.run.RunSpec` of the run. A row is a record of 
 import multiprocessing
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -100,8 +100,8 @@ def check_protocol(protocol: Protocol) -> None:
     """
     Fail before anything is trained or written: an entry override (``-p``) that none of the rows takes (it would be
     dropped from every run in silence), or a value that a row's entry or class rejects (else each run would fail on its
-    own). Each row's model is built once, untrained, in a child process: building the SBX engine's starts JAX, which
-    must not run in the parent that forks the workers.
+    own). Each row's model is built once, untrained: here, or for the SBX engine's rows in a fresh interpreter (building
+    one starts JAX, whose threads must not be running in a process that forks: the workers, or this check's child).
 
     :raises ValueError: naming the override or value and what is accepted
     """
@@ -113,8 +113,11 @@ def check_protocol(protocol: Protocol) -> None:
                 f"expected an argument of one of their classes or a zoo key"
                 + (" (the SBX engine's own arguments need --sac-backend sbx)" if protocol.sac_backend == "sb3" else "")
             )
-    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
-        pool.submit(_build_rows, protocol).result()  # re-raises the child's error here
+    on_jax = tuple(row for row in protocol.rows if registry.on_engine(row, protocol.sac_backend).engine == "sbx")
+    _build_rows(replace(protocol, rows=tuple(row for row in protocol.rows if row not in on_jax)))
+    if on_jax:
+        with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+            pool.submit(_build_rows, replace(protocol, rows=on_jax)).result()  # re-raises the child's error here
 
 
 def _build_rows(protocol: Protocol) -> None:
