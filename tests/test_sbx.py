@@ -173,13 +173,18 @@ def _same(tree, other):
 
 
 def test_torch_initialisation_is_seeded_kept_through_save_load_and_checked(tmp_path):
-    first = ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="torch", **SMALL)
-    again = ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="torch", **SMALL)
+    early = dict(start_steps=50, learning_starts=50, train_freq=10, gradient_steps=2, buffer_size=1000)
+    first = ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="torch", **SMALL, **early)
+    again = ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="torch", **SMALL, **early)
     assert _same(first.policy.actor_state.params, again.policy.actor_state.params)
+    first.learn(200)  # trained weights: loading must keep them, not draw the initialisation again
+    assert not _same(first.policy.actor_state.params, again.policy.actor_state.params)
     first.save(tmp_path / "model")
     loaded = ReportSBXSAC.load(tmp_path / "model")
     assert loaded.weight_init == "torch"
-    assert _same(first.policy.actor_state.params, loaded.policy.actor_state.params)
+    for state in ("actor_state", "qf_state"):
+        assert _same(getattr(first.policy, state).params, getattr(loaded.policy, state).params), state
+    assert _same(first.policy.qf_state.target_params, loaded.policy.qf_state.target_params)
     with pytest.raises(ValueError, match=r"weight_init='xavier' is invalid: accepted values are \('flax', 'torch'\)"):
         ReportSBXSAC("MlpPolicy", "Pendulum-v1", weight_init="xavier")
 

@@ -103,8 +103,11 @@ class ReportSBXSAC(ReportPreset, SBXSAC):
         return all(bool(jnp.isfinite(leaf).all()) for tree in trees for leaf in jax.tree_util.tree_leaves(tree))
 
     def _setup_model(self) -> None:
+        # SBX builds the policy only when there is none: on load, the saved one is already there, trained, and must
+        # not be drawn again
+        built_here = getattr(self, "policy", None) is None
         super()._setup_model()
-        if self.weight_init == "torch":
+        if self.weight_init == "torch" and built_here:
             rng = np.random.default_rng(self.seed)
             policy = self.policy
             policy.actor_state = policy.actor_state.replace(params=torch_like_init(policy.actor_state.params, rng))
