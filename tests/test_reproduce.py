@@ -135,9 +135,11 @@ def test_a_run_gives_jax_one_thread_unless_told_otherwise(preset):
     env = {key: value for key, value in os.environ.items() if key != "XLA_FLAGS"}
     if preset is not None:
         env["XLA_FLAGS"] = preset
-    code = (
-        "import os, torch; from sb3_hopper.experiments.reproduce import one_thread; one_thread(); "
-        "print(torch.get_num_threads(), os.environ['XLA_FLAGS'])"
+    code = (  # JAX imported where installed (reading the SBX engine's class imports it), not started: flags still apply
+        "import contextlib, os, torch\n"
+        "with contextlib.suppress(ImportError):\n    import jax\n"
+        "from sb3_hopper.experiments.reproduce import one_thread\n"
+        "one_thread()\nprint(torch.get_num_threads(), os.environ['XLA_FLAGS'])"
     )
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
     assert out.split(maxsplit=1) == ["1", f"{preset or reproduce_module.XLA_ONE_THREAD}\n"]

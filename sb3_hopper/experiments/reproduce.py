@@ -90,12 +90,18 @@ XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_thread
 
 def one_thread() -> None:
     """
-    One compute thread for the run in this process: torch's, and JAX's when JAX has not started yet (``XLA_FLAGS``
-    set by the user are kept). Runs side by side on shared cores thrash with a pool of threads each.
+    One compute thread for the run in this process: torch's, and JAX's when its backend has not started yet (it reads
+    ``XLA_FLAGS`` then; flags set by the user are kept). Runs side by side on shared cores thrash with a pool each.
     """
     th.set_num_threads(1)
-    if "jax" not in sys.modules:
+    if not _jax_started():
         os.environ.setdefault("XLA_FLAGS", XLA_ONE_THREAD)
+
+
+def _jax_started() -> bool:
+    """Whether JAX's backend is up in this process (importing JAX, as reading the SBX engine's class does, is not)."""
+    bridge = sys.modules.get("jax._src.xla_bridge")
+    return bool(getattr(bridge, "_backends", None))
 
 
 def _worker(row: str, seed: int, protocol: Protocol, out: str, progress_bar: bool = False) -> dict[str, Any]:
