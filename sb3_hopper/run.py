@@ -295,6 +295,8 @@ def run(
     scored, weights = model, "final"
     if (folder / "best_model.zip").is_file():
         scored, weights = type(model).load(folder / "best_model.zip", device=spec.options.device), "best"
+        if evaluation is not None:
+            evaluation.check_best(scored, str(folder / "best_model.zip"))
     statistics = folder / ("best_model_vecnormalize.pkl" if weights == "best" else "vecnormalize.pkl")
     if isinstance(final_env, VecNormalize) and statistics.is_file():
         final_env = VecNormalize.load(str(statistics), final_env.venv)

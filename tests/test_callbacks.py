@@ -73,6 +73,19 @@ def test_best_model_and_vecnormalize_saved_on_improvement(tmp_path):
     assert callback.best_mean_reward == max(np.mean(r) for r in callback.results)
 
 
+def test_a_best_model_that_loads_to_other_weights_is_caught(tmp_path):
+    callback = AUCEvalCallback("Pendulum-v1", eval_freq=100, n_eval_episodes=1, best_model_save_path=str(tmp_path),
+                               seed=0, verbose=0)  # fmt: skip
+    model = Reinforce("MlpPolicy", "Pendulum-v1", n_steps=50, n_critic_updates=1, seed=0)
+    model.learn(300, callback=callback)
+    observations, actions = callback.best_probe
+    assert observations.shape == (8, 3) and actions.shape == (8, 1)
+    callback.check_best(Reinforce.load(tmp_path / "best_model.zip"))  # what was saved: passes
+    other = Reinforce("MlpPolicy", "Pendulum-v1", n_steps=50, n_critic_updates=1, seed=1)  # other weights
+    with pytest.raises(RuntimeError, match=r"does not load to the policy it saved: Reinforce\.load gave other actions"):
+        callback.check_best(other)
+
+
 def test_env_id_with_parallel_eval_envs():
     callback = AUCEvalCallback("Pendulum-v1", eval_freq=200, n_eval_episodes=4, n_eval_envs=2, seed=0, verbose=0)
     assert callback.eval_env.num_envs == 2

@@ -56,6 +56,10 @@ def same_space(space: spaces.Space, other: spaces.Space) -> bool:
     return space == other
 
 
+# Observations of best_probe: the saved best model's actions on them are checked again after a load
+PROBE_SIZE = 8
+
+
 class AUCEvalCallback(EvalCallback):
     """
     SB3's ``EvalCallback``, counting **environment timesteps** and keeping the whole learning curve.
@@ -73,7 +77,10 @@ class AUCEvalCallback(EvalCallback):
       trapezoid integral of the mean return over timesteps) and ``eval/auc_normalized`` (that divided by
       the timestep span: the average return over the curve);
     * with ``best_model_save_path``, saves ``best_model.zip`` and, when training uses ``VecNormalize``,
-      its statistics as ``best_model_vecnormalize.pkl``;
+      its statistics as ``best_model_vecnormalize.pkl``; ``best_probe`` keeps the saved policy's
+      deterministic actions on fixed observations, and ``check_best(loaded)`` compares a loaded model's
+      with them (a model class whose ``load`` does not restore what it saved fails there, instead of having
+      other weights scored as the best);
     * an ``eval_env`` of several envs is evaluated in one loop, one policy forward for all of them a
       step (SB3's ``evaluate_policy``, which gives env ``i`` ``(n_eval_episodes + i) // n_envs`` episodes
       so that short episodes are not over-counted): the returns have the distribution of a sequential
@@ -143,6 +150,9 @@ class AUCEvalCallback(EvalCallback):
         self.ep_lengths: list[list[int]] = []
         self._next_eval = eval_freq
         self.eval_seconds = 0.0  # wall-clock time spent in evaluations
+        # (observations, deterministic actions) of the best model when it was saved; None before, or for an
+        # observation space other than a Box
+        self.best_probe: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def auc(self) -> tuple[float, float]:
@@ -220,6 +230,7 @@ class AUCEvalCallback(EvalCallback):
                 print("New best mean reward!")
             if self.best_model_save_path is not None:
                 self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+                self.best_probe = self._probe()
                 vec_normalize = self.model.get_vec_normalize_env()
                 if vec_normalize is not None:
                     vec_normalize.save(os.path.join(self.best_model_save_path, "best_model_vecnormalize.pkl"))
@@ -229,6 +240,32 @@ class AUCEvalCallback(EvalCallback):
         if self.callback is not None:
             continue_training = continue_training and self._on_event()
         return continue_training
+
+    def _probe(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Fixed observations (standard normal, clipped to the space) and the model's deterministic actions on them."""
+        space = self.model.observation_space
+        if not isinstance(space, spaces.Box):
+            return None
+        rng = np.random.default_rng(0)
+        observations = np.clip(rng.standard_normal((PROBE_SIZE, *space.shape)), space.low, space.high).astype(space.dtype)
+        actions, _ = self.model.predict(observations, deterministic=True)
+        return observations, np.asarray(actions)
+
+    def check_best(self, loaded: Any, path: str = "best_model.zip") -> None:
+        """
+        Check that ``loaded`` (the best model, read back from ``path``) acts as the model that was saved.
+
+        :raises RuntimeError: its deterministic actions on the probe observations differ from the saved model's
+        """
+        if self.best_probe is None:
+            return
+        observations, actions = self.best_probe
+        again, _ = loaded.predict(observations, deterministic=True)
+        if not np.allclose(np.asarray(again, dtype=np.float64), actions.astype(np.float64), rtol=1e-5, atol=1e-6):
+            raise RuntimeError(
+                f"{path} does not load to the policy it saved: {type(loaded).__name__}.load gave other actions on the "
+                "same observations, so the weights it read are not the best ones (a bug of the class's save/load)"
+            )
 
     def _write(self, auc: float, auc_normalized: float) -> None:
         assert self.log_path is not None and self.csv_path is not None
