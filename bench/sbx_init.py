@@ -57,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
 
     found = []
     protocols = {}
+    missing = []
     for label, folder, row in VARIANTS:
         path = args.results / folder
         runs = [run for run in load_runs(path) if run["row"] == row] if (path / "runs").is_dir() else []
@@ -64,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
             protocol = json.loads((path / "protocol.json").read_text())
             protocols[folder] = {key: protocol.get(key) for key in SHARED}
             found.append((label, folder, sorted(runs, key=lambda run: run["seed"])))
+        else:
+            missing.append((label, folder))
     if len({json.dumps(protocol, sort_keys=True) for protocol in protocols.values()}) > 1:
         shown = "; ".join(f"{folder}: {protocol}" for folder, protocol in protocols.items())
         print(f"the variants were run under different protocols, not compared: {shown}", file=sys.stderr)
@@ -93,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         seeds = " ".join(str(run["seed"]) for run in runs)
         lines.append(f"| {label} | `{folder}` | {seeds} | {cells[0]} | {iqm:.0f} [{low:.0f}, {high:.0f}] | "
                      f"{cells[1]} | {cells[2]} |")  # fmt: skip
+    lines += [f"| {label} | `{folder}` | not run yet | | | | |" for label, folder in missing]
     lines += ["", "Differences of the means, with the two-sided exact permutation test's p:", ""]
     lines += ["| comparison | " + " | ".join(title for _, title, _ in METRICS) + " |", "|---|---|---|---|"]
     for (first, _, one), (second, _, two) in itertools.combinations(found, 2):
