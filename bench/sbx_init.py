@@ -29,24 +29,22 @@ VARIANTS = (
 )
 # The protocol fields two variants must share
 SHARED = ("env_id", "timesteps", "eval_freq", "eval_episodes", "final_episodes", "eval_envs")
+# (result key, column title, scale, decimals)
 METRICS = (
-    ("performance", "performance (best weights)", 1.0),
-    ("final", "final (mean of the last 3 evaluations)", 1.0),
-    ("auc", "AUC, return x steps / 1e6", 1 / AUC_UNIT),
+    ("performance", "performance (best weights)", 1.0, 0),
+    ("final", "final (mean of the last 3 evaluations)", 1.0, 0),
+    ("auc", "AUC, return x steps / 1e6", 1 / AUC_UNIT, 1),
 )
 
 
 def permutation_p(first: list[float], second: list[float]) -> float:
-    """Two-sided exact permutation test of the difference of means (every split of the pooled values)."""
-    pooled = np.array(first + second)
-    observed = abs(np.mean(first) - np.mean(second))
-    count = total = 0
-    for chosen in itertools.combinations(range(len(pooled)), len(first)):
-        mask = np.zeros(len(pooled), dtype=bool)
-        mask[list(chosen)] = True
-        count += abs(pooled[mask].mean() - pooled[~mask].mean()) >= observed - 1e-9
-        total += 1
-    return count / total
+    """Two-sided exact permutation test of the difference of means (SciPy's, over every split of the pooled values)."""
+    from scipy import stats
+
+    result = stats.permutation_test(
+        (first, second), lambda a, b: np.mean(a) - np.mean(b), permutation_type="independent", n_resamples=np.inf
+    )
+    return float(result.pvalue)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -88,22 +86,21 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for label, folder, runs in found:
         cells = []
-        for key, _, scale in METRICS:
+        for key, _, scale, digits in METRICS:
             values = [run[key] * scale for run in runs]
-            cells.append(f"{np.mean(values):.0f} ± {np.std(values):.0f}" if key != "auc" else
-                         f"{np.mean(values):.1f} ± {np.std(values):.1f}")  # fmt: skip
+            cells.append(f"{np.mean(values):.{digits}f} ± {np.std(values):.{digits}f}")
         iqm, low, high = iqm_ci([run["performance"] for run in runs])
         seeds = " ".join(str(run["seed"]) for run in runs)
         lines.append(f"| {label} | `{folder}` | {seeds} | {cells[0]} | {iqm:.0f} [{low:.0f}, {high:.0f}] | "
                      f"{cells[1]} | {cells[2]} |")  # fmt: skip
     lines += [f"| {label} | `{folder}` | not run yet | | | | |" for label, folder in missing]
     lines += ["", "Differences of the means, with the two-sided exact permutation test's p:", ""]
-    lines += ["| comparison | " + " | ".join(title for _, title, _ in METRICS) + " |", "|---|---|---|---|"]
+    lines += ["| comparison | " + " | ".join(title for _, title, _, _ in METRICS) + " |", "|---|---|---|---|"]
     for (first, _, one), (second, _, two) in itertools.combinations(found, 2):
         cells = []
-        for key, _, scale in METRICS:
+        for key, _, scale, digits in METRICS:
             a, b = [run[key] * scale for run in two], [run[key] * scale for run in one]
-            cells.append(f"{np.mean(a) - np.mean(b):+.{1 if key == 'auc' else 0}f} (p = {permutation_p(a, b):.2f})")
+            cells.append(f"{np.mean(a) - np.mean(b):+.{digits}f} (p = {permutation_p(a, b):.2f})")
         lines.append(f"| {second} - {first} | " + " | ".join(cells) + " |")
     seen = sorted({json.dumps(run.get("versions") or {}, sort_keys=True) for _, _, runs in found for run in runs})
     lines += [

@@ -41,7 +41,7 @@ from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_parameters
 from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
-from sb3_hopper.registry import SAC, SB3_BASELINE, Algo
+from sb3_hopper.registry import SB3_BASELINE, Algo
 
 # The keys of result.json, in order
 RESULT_KEYS = (
@@ -177,7 +177,7 @@ def _plain(value: Any) -> Any:
 
 def versions(record: Algo) -> dict[str, str]:
     """The versions of the libraries a run of ``record`` depends on (the SBX engine's too)."""
-    names = _PACKAGES + (_SBX_PACKAGES if record.family == SAC and record.engine == "sbx" else ())
+    names = _PACKAGES + (_SBX_PACKAGES if record.engine == "sbx" else ())  # only SAC records have another engine
     found = {}
     for name in names:
         try:
@@ -190,7 +190,7 @@ def versions(record: Algo) -> dict[str, str]:
 def threads(record: Algo) -> dict[str, Any]:
     """The threads a run of ``record`` computed on: torch's count, and on the SBX engine the ``XLA_FLAGS`` JAX read."""
     found: dict[str, Any] = {"torch": th.get_num_threads()}
-    if record.family == SAC and record.engine == "sbx":
+    if record.engine == "sbx":
         found["xla_flags"] = os.environ.get("XLA_FLAGS")
     return found
 
