@@ -24,11 +24,13 @@ ROWS = (
     ("reinforce", "report_1m", "1M", "tuned_1m", "reinforce_tuned"),
     ("one_step_ac_online", "report_1m", "1M", "tuned_1m", "one_step_ac_online_tuned"),
     ("one_step_ac", "report_1m", "1M", "tuned_1m_sparse_eval", "one_step_ac_tuned"),
-    ("sac_auto", "sac_engines_100k", "100k", None, None),
-    ("sac_fixed", "sac_engines_100k", "100k", None, None),
+    ("sac_auto", "report_sac_100k", "100k", None, None),
+    ("sac_fixed", "report_sac_100k", "100k", None, None),
 )
 # The dense 100k runs of the report's settings: the AUC over the report's budget
-AUC_FOLDERS = ("reproduce_onpolicy_100k", "sac_engines_100k")
+AUC_FOLDERS = ("reproduce_onpolicy_100k", "report_sac_100k")
+# What a SAC run's engine is called in a cell (result.json's spec.options.engine)
+ENGINES = {"sb3": "SB3", "sbx": "SBX"}
 # Public numbers on Hopper (DESIGN.md section 3): final return at 100k / at 1M, and the source
 PUBLIC = {
     "gae_reinforce": ("Spinning Up VPG (GAE), 3 seeds", None, 391),
@@ -38,7 +40,11 @@ PUBLIC = {
     "sac_auto": ("Tianshou SAC, Hopper-v3, 10 seeds", 2614, 3532),
     "sac_fixed": ("Tianshou SAC, Hopper-v3, 10 seeds", 2614, 3532),
 }
-CLUSTER = "`sb3-hopper reproduce --rows sac_auto sac_fixed --timesteps 1000000 --backend ray --address auto`"
+# The on-policy rows' 1M protocol (an evaluation every 10,000 steps) for the SAC rows, on a Ray cluster
+CLUSTER = (
+    "`sb3-hopper reproduce --rows sac_auto sac_fixed --timesteps 1000000 --eval-freq 10000 "
+    "--out docs/results/report_sac_1m --backend ray --address auto`"
+)
 BEGIN, END = "<!-- report-table: bench/report_table.py -->", "<!-- /report-table -->"
 
 
@@ -57,7 +63,17 @@ def performance(folder: str | None, row: str | None) -> str:
     if not runs:
         return "not run yet"
     final = f"{np.mean([run['final'] for run in runs]):.0f} ± {np.std([run['final'] for run in runs]):.0f}"
-    return f"{cell([run['performance'] for run in runs])}, final {final}"
+    return f"{cell([run['performance'] for run in runs])}, final {final}{engine(runs)}"
+
+
+def engine(runs: list[dict]) -> str:
+    """For SAC runs, which engine made them, as their result.json records it (a cell's runs are of one row, and an
+    engine's runs have a row of their own: ``sac_auto`` is SB3's, ``sac_auto_sbx`` SBX's)."""
+    if registry.REGISTRY[runs[0]["row"]].family != registry.SAC:
+        return ""
+    engines = {run["spec"]["options"]["engine"] for run in runs}
+    assert len(engines) == 1, f"one cell mixes engines: {sorted(engines)}"
+    return f", {ENGINES[engines.pop()]} engine"
 
 
 def auc(row: str) -> str:
