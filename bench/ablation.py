@@ -108,6 +108,11 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "8 envs x 32 steps, squashed mean, entropy bonus 0.01": {**_GAE_BEST, "ent_coef": 0.01},
         "8 envs x 32 steps, squashed mean, log-std bounds (-2, 2)": {
             **_GAE_BEST, "policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True, log_std_bounds=(-2.0, 2.0))"},
+        # The windowed n-step entry (same 8 x 32 rollout as fix1) keeps 3 of 5 seeds where fix1 keeps none; with
+        # lambda = 1 the GAE entry's critic target is that entry's (the window's bootstrapped return), so lambda and
+        # the initial std are what is left between them: lambda alone, on top of fix1 and of fix5
+        "8 envs x 32 steps, lambda 1": {"n_steps": 32, "gae_lambda": 1.0},
+        "8 envs x 32 steps, squashed mean, lambda 1": {**_GAE_BEST, "gae_lambda": 1.0},
     },
     "reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
