@@ -102,14 +102,11 @@ def main(argv: list[str] | None = None) -> int:
             a, b = [run[key] * scale for run in two], [run[key] * scale for run in one]
             cells.append(f"{np.mean(a) - np.mean(b):+.{digits}f} (p = {permutation_p(a, b):.2f})")
         lines.append(f"| {second} - {first} | " + " | ".join(cells) + " |")
-    seen = sorted({json.dumps(run.get("versions") or {}, sort_keys=True) for _, _, runs in found for run in runs})
-    lines += [
-        "",
-        "Library versions of the runs (result.json `versions`): "
-        + "; ".join(
-            ", ".join(f"{name} {version}" for name, version in json.loads(text).items()) or "not recorded" for text in seen
-        ),
-    ]
+    lines += ["", "Library versions of each variant's runs (result.json `versions`):", ""]
+    for label, _, runs in found:
+        seen = sorted({json.dumps(run.get("versions") or {}, sort_keys=True) for run in runs})
+        listed = [", ".join(f"{name} {version}" for name, version in json.loads(text).items()) for text in seen]
+        lines.append(f"- {label}: " + "; ".join(text or "not recorded" for text in listed))
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
