@@ -57,7 +57,8 @@ class ReportSBXSAC(ReportPreset, SBXSAC):
     own), and ``qf_learning_rate`` can give the critics their own learning rate. The networks start
     from Flax's default initialisation (lecun_normal weights, zero biases) unless ``weight_init="torch"``
     draws them as PyTorch's ``nn.Linear`` (and so SB3's SAC) does: the one systematic difference between
-    the two engines' starts (docs/sac_engines.md).
+    the two engines' starts (docs/sac_engines.md). Flax's stays the default: with 5 seeds of each at 100k
+    steps on Hopper it is the closer of the two to SB3's results (docs/results/sac_engines.md).
 
     Paper: Haarnoja et al. (2018), "Soft Actor-Critic Algorithms and Applications" (https://arxiv.org/abs/1812.05905)
     Code: SBX (https://github.com/araffin/sbx)
