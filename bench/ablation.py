@@ -113,6 +113,12 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # the initial std are what is left between them: lambda alone, on top of fix1 and of fix5
         "8 envs x 32 steps, lambda 1": {"n_steps": 32, "gae_lambda": 1.0},
         "8 envs x 32 steps, squashed mean, lambda 1": {**_GAE_BEST, "gae_lambda": 1.0},
+        # lambda 1 alone (fix9) keeps no seed either: the initial std is the last difference; fix11 is the n-step
+        # entry's settings exactly in the GAE class (a check that the classes agree), fix12 the std on top of fix5
+        "8 envs x 32 steps, lambda 1, initial std 1": {
+            "n_steps": 32, "gae_lambda": 1.0, "policy_kwargs": "dict(log_std_init=0.0)"},
+        "8 envs x 32 steps, squashed mean, initial std 1": {
+            "n_steps": 32, "policy_kwargs": "dict(log_std_init=0.0, squash_mean=True)"},
     },
     "reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
