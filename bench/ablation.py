@@ -119,6 +119,10 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
             "n_steps": 32, "gae_lambda": 1.0, "policy_kwargs": "dict(log_std_init=0.0)"},
         "8 envs x 32 steps, squashed mean, initial std 1": {
             "n_steps": 32, "policy_kwargs": "dict(log_std_init=0.0, squash_mean=True)"},
+        # fix11 keeps 2 of 3 seeds (final 2270 ± 393, below the target's 2370): the late-training candidate on top
+        # of it, learning rates decayed linearly to 0, so that the last updates are the smallest
+        "8 envs x 32 steps, lambda 1, initial std 1, learning rates decayed linearly to 0": {
+            "n_steps": 32, "gae_lambda": 1.0, "policy_kwargs": "dict(log_std_init=0.0)", **_LR_DECAY},
     },
     "reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
