@@ -215,11 +215,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{result['row']} seed {result['seed']}: {status}", flush=True)
 
     rows = []
+    seeds: set[int] = set()  # of every run in the table, which may be more than this call's (a resumed screen)
     for name in table:
         folder = args.out / name
         runs = load_runs(folder) if (folder / "runs").is_dir() else []
         if not runs:
             continue
+        seeds.update(run["seed"] for run in runs)
         write_table(folder)
         write_plot(folder)
         write_diagnostics_plots(folder)
@@ -233,7 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     lines = [
         f"# {title} of {args.tuned} on {base.env_id}",
         "",
-        f"{args.timesteps} steps a run, seeds {' '.join(map(str, args.seeds))}; evaluation of {args.eval_episodes} "
+        f"{args.timesteps} steps a run, seeds {' '.join(map(str, sorted(seeds)))} (each variant's count in its row); "
+        f"evaluation of {args.eval_episodes} "
         f"deterministic episodes every {args.eval_freq} steps and at the start; performance = the best weights over "
         f"{args.final_episodes} episodes; final = the mean of the last {FINAL_EVALUATIONS} evaluations, kept = the "
         f"seeds whose final is at least {KEPT} x their performance. Mean ± std over seeds; the difference is from the "
