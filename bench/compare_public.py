@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from sb3_hopper import registry
-from sb3_hopper.experiments.report import load_curve, load_runs
+from sb3_hopper.experiments.report import folder_protocol, load_curve, load_runs, row_label
 
 # Public numbers on Hopper (the project's design notes, section 3): normalized AUC at 100k / final return at
 # 100k / final return at 1M. Tianshou: MuJoCo benchmark, Hopper-v3, 10 seeds (sampled actions for the
@@ -42,11 +42,13 @@ def public_row(name: str) -> str:
 def rows_of(folder: Path) -> list[dict]:
     """A results folder's rows in the table's order, with each run's performance, normalized AUC and last evaluation."""
     by_row: dict[str, list[dict]] = {}
+    protocol = folder_protocol(folder)
     for run in load_runs(folder):
         by_row.setdefault(run["row"], []).append(run)
     return [
         {
             "row": name,
+            "label": row_label(name, runs, protocol),
             "timesteps": runs[0]["timesteps"],
             "seeds": len(runs),
             "performance": [run["performance"] for run in runs],
@@ -82,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     for folder in args.folders:
         for row in rows_of(folder):
             record = registry.REGISTRY.get(row["row"])
-            label = record.label if record is not None else row["row"]
+            label = row["label"]
             report = record.report if record is not None else None
             public = PUBLIC.get(public_row(row["row"]))
             at_100k = row["timesteps"] < 500_000  # an episode-mode run ends a few steps past its budget

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from sb3_hopper import registry
-from sb3_hopper.experiments.report import AUC_UNIT, load_runs
+from sb3_hopper.experiments.report import AUC_UNIT, folder_protocol, load_runs, row_label
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
@@ -49,8 +49,13 @@ BEGIN, END = "<!-- report-table: bench/report_table.py -->", "<!-- /report-table
 
 
 def runs_of(folder: str, row: str) -> list[dict]:
+    """The runs of ``row`` in ``folder``: the entry as it is (a run made with overrides is not the row the cell names)."""
     path = RESULTS / folder
-    return [run for run in load_runs(path) if run["row"] == row] if (path / "runs").is_dir() else []
+    runs = [run for run in load_runs(path) if run["row"] == row] if (path / "runs").is_dir() else []
+    label = row_label(row, runs, folder_protocol(path))
+    if runs and label != registry.REGISTRY[row].label:
+        raise SystemExit(f"{folder}: the runs of {row} are not its entry as it is ({label}): give runs without overrides")
+    return runs
 
 
 def cell(values: list[float], digits: int = 0) -> str:

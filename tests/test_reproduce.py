@@ -11,7 +11,7 @@ pytest.importorskip("scipy")
 
 import sb3_hopper.experiments.reproduce as reproduce_module
 from sb3_hopper.cli import main
-from sb3_hopper.experiments.report import iqm_ci, load_runs, write_table
+from sb3_hopper.experiments.report import iqm_ci, load_runs, row_label, write_table
 from sb3_hopper.experiments.reproduce import Protocol, reproduce
 
 TINY = Protocol(
@@ -65,6 +65,23 @@ def test_table_and_plot_rebuild_identically(results, capsys):
     assert main(["table", str(results)]) == 0 and main(["plot", str(results)]) == 0
     assert (results / "table.md").read_bytes() == table and (results / "results.csv").read_bytes() == csv
     assert (results / "learning_curves.png").read_bytes() == png
+
+
+def test_a_row_made_with_overrides_is_labelled_with_them(tmp_path):
+    # n_episodes is Reinforce's argument, not OneStepActorCritic's: only the REINFORCE row runs with it
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce", "one_step_ac"), "seeds": (0,), "extra": {"n_episodes": 2}})
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    lines = (tmp_path / "table.md").read_text().splitlines()
+    assert any(line.startswith("| REINFORCE without GAE, overridden: n_episodes=2 | 1 |") for line in lines)
+    assert any(line.startswith("| one-step actor-critic, offline | 1 |") for line in lines)
+
+
+def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix():
+    plain, changed = {"spec": {"overrides": {}}}, {"spec": {"overrides": {"n_steps": 32}}}
+    assert row_label("gae_reinforce_tuned", [plain, plain]) == "REINFORCE with GAE, tuned (8 envs x 8 steps)"
+    assert row_label("gae_reinforce_tuned", [changed]).endswith("(8 envs x 8 steps), overridden: n_steps=32")
+    assert row_label("gae_reinforce_tuned", [{}], {"extra": {"n_envs": 1}}).endswith(", overridden: n_envs=1")
+    assert row_label("gae_reinforce_tuned", [plain, changed]).endswith(", runs with different overrides")
 
 
 def test_half_written_run_is_never_read_and_is_redone(results, tmp_path):

@@ -105,6 +105,32 @@ def _batched(protocol: dict[str, Any]) -> str:
     return f" ({n_envs} envs stepped at once)" if n_envs > 1 else ""
 
 
+def row_label(name: str, runs: list[dict[str, Any]], protocol: dict[str, Any] | None = None) -> str:
+    """
+    A row's label in tables and figures: its record's, and the entry overrides (``-p``) its runs were made with, which
+    the record's label does not describe (a tuned label's rollout unit, say, no longer holds after ``n_steps=32``).
+
+    :param name: the row
+    :param runs: the row's runs (their ``result.json``)
+    :param protocol: the folder's ``protocol.json``: its ``extra`` are the overrides of runs that record no ``spec``
+    """
+    algo = registry.REGISTRY.get(name)
+    label = algo.label if algo is not None else name
+    legacy = (protocol or {}).get("extra") or {}
+    made_with = {json.dumps(run["spec"].get("overrides") or {} if "spec" in run else legacy) for run in runs}
+    if made_with <= {"{}"}:  # no runs, or none with overrides
+        return label
+    if len(made_with) > 1:
+        return f"{label}, runs with different overrides"
+    overrides = json.loads(made_with.pop())
+    return f"{label}, overridden: " + ", ".join(f"{key}={value}" for key, value in overrides.items())
+
+
+def folder_protocol(out: Path) -> dict[str, Any]:
+    """A results folder's ``protocol.json`` (that of its last ``reproduce`` call); empty where there is none."""
+    return json.loads((out / "protocol.json").read_text()) if (out / "protocol.json").is_file() else {}
+
+
 def write_table(out: Path) -> str:
     """Write ``results.csv`` (one line a run) and ``table.md`` (the report's format); return the markdown."""
     runs = load_runs(out)
@@ -112,7 +138,7 @@ def write_table(out: Path) -> str:
         writer = csv.DictWriter(file, fieldnames=RESULT_COLUMNS, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(runs)
-    protocol = json.loads((out / "protocol.json").read_text()) if (out / "protocol.json").is_file() else {}
+    protocol = folder_protocol(out)
     by_row: dict[str, list[dict[str, Any]]] = {}
     for run in runs:
         by_row.setdefault(run["row"], []).append(run)
@@ -141,7 +167,8 @@ def write_table(out: Path) -> str:
         iqm, low, high = iqm_ci(performance)
         report = row.report if row is not None else None
         lines.append(
-            f"| {row.label if row else name} | {len(row_runs)} | {np.mean(performance):.0f} ± {np.std(performance):.0f} | "
+            f"| {row_label(name, row_runs, protocol)} | {len(row_runs)} | "
+            f"{np.mean(performance):.0f} ± {np.std(performance):.0f} | "
             f"{iqm:.0f} [{low:.0f}, {high:.0f}] | {np.mean(normalized):.0f} ± {np.std(normalized):.0f} | "
             f"{np.mean(auc):.1f} ± {np.std(auc):.1f} | "
             f"{f'{np.mean(final):.0f} ± {np.std(final):.0f}' if final else '-'} | {kept}/{len(row_runs)} | "
@@ -160,13 +187,15 @@ def write_plot(out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     runs = load_runs(out)
+    protocol = folder_protocol(out)
     figure, axes = plt.subplots(figsize=(8, 5))
     for name in dict.fromkeys(run["row"] for run in runs):
-        curves = [load_curve(out, name, run["seed"]) for run in runs if run["row"] == name]
+        row_runs = [run for run in runs if run["row"] == name]
+        curves = [load_curve(out, name, run["seed"]) for run in row_runs]
         grid = curves[0][0]
         values = np.stack([np.interp(grid, t, y) for t, y in curves])
         mean, std = values.mean(axis=0), values.std(axis=0)
-        label = registry.REGISTRY[name].label if name in registry.REGISTRY else name
+        label = row_label(name, row_runs, protocol)
         (line,) = axes.plot(grid, mean, label=f"{label} ({len(curves)} seeds)")
         axes.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
     env = runs[0]["env"] if runs else ""
@@ -238,7 +267,7 @@ def write_diagnostics_plots(out: Path) -> list[Path]:
         grid[0, 0].legend(fontsize=7)
         for axes in grid[-1]:
             axes.set_xlabel("timesteps")
-        label = registry.REGISTRY[name].label if name in registry.REGISTRY else name
+        label = row_label(name, [run for run in runs if run["row"] == name], folder_protocol(out))
         figure.suptitle(f"{label}: what each update does ({runs[0]['env']})")
         figure.tight_layout()
         path = out / f"diagnostics_{name}.png"
