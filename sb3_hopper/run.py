@@ -130,6 +130,29 @@ def record_differences(recorded: dict[str, Any], wanted: dict[str, Any]) -> list
     return differences
 
 
+def entry_differences(folder: Path, spec: RunSpec) -> list[str]:
+    """
+    The keys in which the entry a run was made with (its ``config.yml``'s ``hyperparams``) differs from the entry as it
+    reads now: a config file edited since the run, which its recorded spec (that names the entry, not its keys) misses.
+    A run without ``config.yml`` (made before it was written) is not compared.
+    """
+    path = folder / "config.yml"
+    if not path.is_file():
+        return []
+    try:
+        recorded = yaml.safe_load(path.read_text())["hyperparams"]
+    except (yaml.YAMLError, TypeError, KeyError) as error:
+        return [f"config.yml is unreadable ({type(error).__name__})"]
+    entry = load_spec_entry(spec)
+    # Through YAML as config.yml was written, so that a value compares as the record holds it
+    wanted = yaml.safe_load(yaml.safe_dump(dict(entry.raw) if entry is not None else {}, sort_keys=False))
+    return [
+        f"entry key {key}: {recorded.get(key)!r} -> {wanted.get(key)!r}"
+        for key in sorted(set(recorded) | set(wanted), key=str)
+        if key != "n_timesteps" and recorded.get(key) != wanted.get(key)
+    ]
+
+
 def accepted_overrides(algo: str, overrides: dict[str, Any]) -> dict[str, Any]:
     """The overrides that ``algo`` accepts (its class's arguments and the zoo keys): ``buffer_size`` leaves REINFORCE alone."""
     accepted = {*constructor_parameters(registry.REGISTRY[algo].algo_class), *ZOO_KEYS}

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 pytest.importorskip("matplotlib")
 pytest.importorskip("scipy")
@@ -74,6 +75,19 @@ def test_a_row_made_with_overrides_is_labelled_with_them(tmp_path):
     lines = (tmp_path / "table.md").read_text().splitlines()
     assert any(line.startswith("| REINFORCE without GAE, overridden: n_episodes=2 | 1 |") for line in lines)
     assert any(line.startswith("| one-step actor-critic, offline | 1 |") for line in lines)
+
+
+def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    assert reproduce_module.plan(protocol, tmp_path)[0] == []
+    # The packaged entry is not ours to edit here: the run's record of it is, to the same effect
+    config = tmp_path / "runs" / "reinforce" / "seed0" / "config.yml"
+    record = yaml.safe_load(config.read_text())
+    record["hyperparams"]["gamma"] = 0.5
+    config.write_text(yaml.safe_dump(record, sort_keys=False))
+    with pytest.raises(reproduce_module.ReproduceError, match=r"entry key gamma: 0.5 -> 0.99"):
+        reproduce_module.plan(protocol, tmp_path)
 
 
 def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix():

@@ -33,7 +33,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_hopper.experiments.protocol import Protocol, check_protocol, result_row, run_dir, run_spec
 from sb3_hopper.experiments.report import load_result, write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.registry import SAC
-from sb3_hopper.run import build, record_differences, run, spec_record
+from sb3_hopper.run import build, entry_differences, record_differences, run, spec_record
 
 
 class ReproduceError(ValueError):
@@ -147,9 +147,9 @@ def plan(
                 aside.append(folder)
                 todo.append((row, seed))
                 continue
-            wanted = spec_record(run_spec(row, seed, protocol))
+            spec = run_spec(row, seed, protocol)
             recorded = result.get("spec") or (spec_record(run_spec(row, seed, legacy)) if legacy is not None else {})
-            differences = record_differences(recorded, wanted)
+            differences = record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec)
             if not differences:
                 reused.append(result)
             elif redo:
