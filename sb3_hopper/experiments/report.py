@@ -3,6 +3,7 @@
 import csv
 import json
 import sys
+import textwrap
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -196,7 +197,8 @@ def write_plot(out: Path) -> Path:
         values = np.stack([np.interp(grid, t, y) for t, y in curves])
         mean, std = values.mean(axis=0), values.std(axis=0)
         label = row_label(name, row_runs, protocol)
-        (line,) = axes.plot(grid, mean, label=f"{label} ({len(curves)} seeds)")
+        # A label with overrides can be long: wrapped, so the legend stays inside the figure
+        (line,) = axes.plot(grid, mean, label=textwrap.fill(f"{label} ({len(curves)} seeds)", 90))
         axes.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
     env = runs[0]["env"] if runs else ""
     axes.set(xlabel="timesteps", ylabel="mean evaluation return", title=f"{env}: mean ± std over seeds")
@@ -268,7 +270,7 @@ def write_diagnostics_plots(out: Path) -> list[Path]:
         for axes in grid[-1]:
             axes.set_xlabel("timesteps")
         label = row_label(name, [run for run in runs if run["row"] == name], folder_protocol(out))
-        figure.suptitle(f"{label}: what each update does ({runs[0]['env']})")
+        figure.suptitle(textwrap.fill(f"{label}: what each update does ({runs[0]['env']})", 160))
         figure.tight_layout()
         path = out / f"diagnostics_{name}.png"
         figure.savefig(path, dpi=100)
