@@ -123,6 +123,13 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # of it, learning rates decayed linearly to 0, so that the last updates are the smallest
         "8 envs x 32 steps, lambda 1, initial std 1, learning rates decayed linearly to 0": {
             "n_steps": 32, "gae_lambda": 1.0, "policy_kwargs": "dict(log_std_init=0.0)", **_LR_DECAY},
+        # fix13 ends at 2438 ± 471 on 5 seeds, but with lambda 1 the GAE entry is the windowed n-step entry (the same
+        # advantages and critic target): not an entry of REINFORCE with GAE. The same late decay with lambda 0.95
+        # kept, on top of fix12 (squashed mean) and without it
+        "8 envs x 32 steps, squashed mean, initial std 1, learning rates decayed linearly to 0": {
+            "n_steps": 32, "policy_kwargs": "dict(log_std_init=0.0, squash_mean=True)", **_LR_DECAY},
+        "8 envs x 32 steps, initial std 1, learning rates decayed linearly to 0": {
+            "n_steps": 32, "policy_kwargs": "dict(log_std_init=0.0)", **_LR_DECAY},
     },
     "reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
