@@ -118,13 +118,16 @@ def row_label(name: str, runs: list[dict[str, Any]], protocol: dict[str, Any] | 
     algo = registry.REGISTRY.get(name)
     label = algo.label if algo is not None else name
     legacy = (protocol or {}).get("extra") or {}
-    made_with = {json.dumps(run["spec"].get("overrides") or {} if "spec" in run else legacy) for run in runs}
-    if made_with <= {"{}"}:  # no runs, or none with overrides
+    made_with: list[dict[str, Any]] = []  # the distinct overrides (dicts: the same keys in another order are the same)
+    for run in runs:
+        overrides = (run["spec"].get("overrides") or {}) if "spec" in run else legacy
+        if overrides not in made_with:
+            made_with.append(overrides)
+    if made_with in ([], [{}]):  # no runs, or none with overrides
         return label
     if len(made_with) > 1:
         return f"{label}, runs with different overrides"
-    overrides = json.loads(made_with.pop())
-    return f"{label}, overridden: " + ", ".join(f"{key}={value}" for key, value in overrides.items())
+    return f"{label}, overridden: " + ", ".join(f"{key}={value}" for key, value in made_with[0].items())
 
 
 def folder_protocol(out: Path) -> dict[str, Any]:
