@@ -124,7 +124,9 @@ def test_reproduce_keeps_both_engines_apart_in_one_folder(tmp_path):
     assert sorted(path.name for path in (tmp_path / "runs").iterdir()) == ["sac_auto", "sac_auto_sbx"]
     assert ReportSBXSAC.load(tmp_path / "runs" / "sac_auto_sbx" / "seed0" / "best_model.zip").backend == "sbx"
     table = (tmp_path / "table.md").read_text()
-    assert "| SAC, auto-tuned alpha | 1 |" in table and "| SAC, auto-tuned alpha (SBX engine) | 1 |" in table
+    made_with = ", overridden: " + ", ".join(f"{key}={value}" for key, value in small.items())
+    assert f"| SAC, auto-tuned alpha{made_with} | 1 |" in table
+    assert f"| SAC, auto-tuned alpha (SBX engine){made_with} | 1 |" in table
 
 
 def _layers_sb3(model):
