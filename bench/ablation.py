@@ -146,6 +146,9 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
             "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3"},
         "std floor: log-std bounds (-2, 2)": {"policy_kwargs": "dict(log_std_bounds=(-2.0, 2.0))"},
         "action mean squashed into the bounds": {"policy_kwargs": "dict(squash_mean=True)"},
+        # The tuned entry's diagnostics (1M, 3 seeds): the std grows, up to the default ceiling exp(2) in some
+        # states, while the return falls; a ceiling of exp(0) = 1 instead
+        "std ceiling 1: log-std bounds (-5, 0)": {"policy_kwargs": "dict(log_std_bounds=(-5.0, 0.0))"},
     },
 }  # fmt: skip
 
