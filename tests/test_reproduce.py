@@ -96,6 +96,8 @@ def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix
     assert row_label("gae_reinforce_tuned", [changed]).endswith("(8 envs x 8 steps), overridden: n_steps=32")
     assert row_label("gae_reinforce_tuned", [{}], {"extra": {"n_envs": 1}}).endswith(", overridden: n_envs=1")
     assert row_label("gae_reinforce_tuned", [plain, changed]).endswith(", runs with different overrides")
+    # A legacy folder's overrides count for the rows that take them only (buffer_size is SAC's, not REINFORCE's)
+    assert row_label("reinforce", [{}], {"extra": {"buffer_size": 2000}}) == "REINFORCE without GAE"
 
 
 def test_half_written_run_is_never_read_and_is_redone(results, tmp_path):

@@ -12,6 +12,7 @@ import numpy as np
 
 from sb3_hopper import registry
 from sb3_hopper.experiments.protocol import run_dir
+from sb3_hopper.run import accepted_overrides
 
 RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
                   "best_eval_mean", "best_eval_at", "final", "kept", "auc", "auc_normalized", "evaluations",
@@ -114,10 +115,12 @@ def row_label(name: str, runs: list[dict[str, Any]], protocol: dict[str, Any] | 
     :param name: the row
     :param runs: the row's runs (their ``result.json``)
     :param protocol: the folder's ``protocol.json``: its ``extra`` are the overrides of runs that record no ``spec``
+        (those the row takes, as ``run_spec`` gives them to it)
     """
     algo = registry.REGISTRY.get(name)
     label = algo.label if algo is not None else name
-    legacy = (protocol or {}).get("extra") or {}
+    extra = (protocol or {}).get("extra") or {}
+    legacy = accepted_overrides(name, extra) if algo is not None else extra
     made_with: list[dict[str, Any]] = []  # the distinct overrides (dicts: the same keys in another order are the same)
     for run in runs:
         overrides = (run["spec"].get("overrides") or {}) if "spec" in run else legacy
@@ -247,9 +250,11 @@ def write_diagnostics_plots(out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     runs = load_runs(out)
+    protocol = folder_protocol(out)
     paths = []
     for name in dict.fromkeys(run["row"] for run in runs):
-        seeds = [run["seed"] for run in runs if run["row"] == name]
+        row_runs = [run for run in runs if run["row"] == name]
+        seeds = [run["seed"] for run in row_runs]
         measured = {seed: load_diagnostics(run_dir(out, name, seed)) for seed in seeds}
         measured = {seed: columns for seed, columns in measured.items() if columns}
         if not measured:
@@ -272,7 +277,7 @@ def write_diagnostics_plots(out: Path) -> list[Path]:
         grid[0, 0].legend(fontsize=7)
         for axes in grid[-1]:
             axes.set_xlabel("timesteps")
-        label = row_label(name, [run for run in runs if run["row"] == name], folder_protocol(out))
+        label = row_label(name, row_runs, protocol)
         figure.suptitle(textwrap.fill(f"{label}: what each update does ({runs[0]['env']})", 160))
         figure.tight_layout()
         path = out / f"diagnostics_{name}.png"
