@@ -48,7 +48,7 @@ def rows_of(folder: Path) -> list[dict]:
     return [
         {
             "row": name,
-            "label": row_label(name, runs, protocol),
+            "label": row_label(name, runs, protocol, folder),
             "timesteps": runs[0]["timesteps"],
             "seeds": len(runs),
             "performance": [run["performance"] for run in runs],

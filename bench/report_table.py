@@ -52,9 +52,12 @@ def runs_of(folder: str, row: str) -> list[dict]:
     """The runs of ``row`` in ``folder``: the entry as it is (a run made with overrides is not the row the cell names)."""
     path = RESULTS / folder
     runs = [run for run in load_runs(path) if run["row"] == row] if (path / "runs").is_dir() else []
-    label = row_label(row, runs, folder_protocol(path))
+    label = row_label(row, runs, folder_protocol(path), path)
     if runs and label != registry.REGISTRY[row].label:
-        raise SystemExit(f"{folder}: the runs of {row} are not its entry as it is ({label}): give runs without overrides")
+        raise SystemExit(
+            f"{folder}: the runs of {row} are not its entry as it is ({label}): give runs of the entry as it reads now, "
+            "without overrides"
+        )
     return runs
 
 

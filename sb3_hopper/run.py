@@ -130,27 +130,36 @@ def record_differences(recorded: dict[str, Any], wanted: dict[str, Any]) -> list
     return differences
 
 
-def entry_differences(folder: Path, spec: RunSpec) -> list[str]:
+def entry_changes(folder: Path, spec: RunSpec) -> dict[str, tuple[Any, Any]]:
     """
     The keys in which the entry a run was made with (its ``config.yml``'s ``hyperparams``) differs from the entry as it
-    reads now: a config file edited since the run, which its recorded spec (that names the entry, not its keys) misses.
-    A run without ``config.yml`` (made before it was written) is not compared.
+    reads now, with the run's value and today's: a config file edited since the run, which its recorded spec (that
+    names the entry, not its keys) misses. A run without ``config.yml`` (made before it was written) is not compared;
+    an unreadable one gives the key ``config.yml`` and the error's name.
     """
     path = folder / "config.yml"
     if not path.is_file():
-        return []
+        return {}
     try:
         recorded = yaml.safe_load(path.read_text())["hyperparams"]
     except (yaml.YAMLError, TypeError, KeyError) as error:
-        return [f"config.yml is unreadable ({type(error).__name__})"]
+        return {"config.yml": (f"unreadable ({type(error).__name__})", None)}
     entry = load_spec_entry(spec)
     # Through YAML as config.yml was written, so that a value compares as the record holds it
     wanted = yaml.safe_load(yaml.safe_dump(dict(entry.raw) if entry is not None else {}, sort_keys=False))
-    return [
-        f"entry key {key}: {recorded.get(key)!r} -> {wanted.get(key)!r}"
+    return {
+        key: (recorded.get(key), wanted.get(key))
         for key in sorted(set(recorded) | set(wanted), key=str)
         if key != "n_timesteps" and recorded.get(key) != wanted.get(key)
-    ]
+    }
+
+
+def entry_differences(folder: Path, spec: RunSpec) -> list[str]:
+    """:func:`entry_changes` as sentences: ``entry key gamma: 0.5 -> 0.99``."""
+    changes = entry_changes(folder, spec)
+    if "config.yml" in changes:
+        return [f"config.yml is {changes['config.yml'][0]}"]
+    return [f"entry key {key}: {old!r} -> {new!r}" for key, (old, new) in changes.items()]
 
 
 def accepted_overrides(algo: str, overrides: dict[str, Any]) -> dict[str, Any]:

@@ -88,6 +88,10 @@ def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
     config.write_text(yaml.safe_dump(record, sort_keys=False))
     with pytest.raises(reproduce_module.ReproduceError, match=r"entry key gamma: 0.5 -> 0.99"):
         reproduce_module.plan(protocol, tmp_path)
+    # Its table does not give it today's label alone: the label is the entry's as it reads now
+    label = "REINFORCE without GAE, made with an earlier version of the entry (gamma=0.5)"
+    assert row_label("reinforce", load_runs(tmp_path), None, tmp_path) == label
+    assert label in write_table(tmp_path)
 
 
 def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix():

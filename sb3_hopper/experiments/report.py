@@ -11,8 +11,10 @@ from typing import Any
 import numpy as np
 
 from sb3_hopper import registry
+from sb3_hopper.common.config import ConfigError
+from sb3_hopper.configs import RunOptions
 from sb3_hopper.experiments.protocol import run_dir
-from sb3_hopper.run import accepted_overrides
+from sb3_hopper.run import RunSpec, accepted_overrides, entry_changes
 
 RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
                   "best_eval_mean", "best_eval_at", "final", "kept", "auc", "auc_normalized", "evaluations",
@@ -107,30 +109,63 @@ def _batched(protocol: dict[str, Any]) -> str:
     return f" ({n_envs} envs stepped at once)" if n_envs > 1 else ""
 
 
-def row_label(name: str, runs: list[dict[str, Any]], protocol: dict[str, Any] | None = None) -> str:
+def row_label(name: str, runs: list[dict[str, Any]], protocol: dict[str, Any] | None = None, out: Path | None = None) -> str:
     """
-    A row's label in tables and figures: its record's, and the entry overrides (``-p``) its runs were made with, which
-    the record's label does not describe (a tuned label's rollout unit, say, no longer holds after ``n_steps=32``).
+    A row's label in tables and figures: its record's, and what its runs were made with that the label does not
+    describe: the entry overrides (``-p``; a tuned label's rollout unit, say, no longer holds after ``n_steps=32``),
+    and, with ``out``, the keys of the entry as it was when they ran, where it has been edited since (the label is
+    today's entry's).
 
     :param name: the row
     :param runs: the row's runs (their ``result.json``)
     :param protocol: the folder's ``protocol.json``: its ``extra`` are the overrides of runs that record no ``spec``
         (those the row takes, as ``run_spec`` gives them to it)
+    :param out: the results folder of the runs: each run's ``config.yml`` is compared with the entry as it reads now
+        (None: not compared)
     """
     algo = registry.REGISTRY.get(name)
     label = algo.label if algo is not None else name
     extra = (protocol or {}).get("extra") or {}
     legacy = accepted_overrides(name, extra) if algo is not None else extra
     made_with: list[dict[str, Any]] = []  # the distinct overrides (dicts: the same keys in another order are the same)
+    earlier: list[dict[str, Any]] = []  # the distinct keys of an edited entry, as the runs had them
     for run in runs:
         overrides = (run["spec"].get("overrides") or {}) if "spec" in run else legacy
         if overrides not in made_with:
             made_with.append(overrides)
+        if out is not None and algo is not None and "seed" in run:
+            then = _entry_then(name, run, overrides, out)
+            if then not in earlier:
+                earlier.append(then)
+    if earlier not in ([], [{}]):
+        changes = (
+            "runs made with different earlier versions of the entry"
+            if len(earlier) > 1
+            else "made with an earlier version of the entry (" + ", ".join(f"{k}={v}" for k, v in earlier[0].items()) + ")"
+        )
+        label = f"{label}, {changes}"
     if made_with in ([], [{}]):  # no runs, or none with overrides
         return label
     if len(made_with) > 1:
         return f"{label}, runs with different overrides"
     return f"{label}, overridden: " + ", ".join(f"{key}={value}" for key, value in made_with[0].items())
+
+
+def _entry_then(name: str, run: dict[str, Any], overrides: dict[str, Any], out: Path) -> dict[str, Any]:
+    """The entry keys that a run of ``out`` had and the entry as it reads now has not, with the run's values."""
+    spec_record = run.get("spec") or {}
+    spec = RunSpec(
+        algo=name,
+        env_id=run.get("env", "Hopper-v4"),
+        config=spec_record.get("config"),
+        overrides=overrides,
+        options=RunOptions(engine=(spec_record.get("options") or {}).get("engine", "sb3")),
+    )
+    try:
+        changes = entry_changes(run_dir(out, name, run["seed"]), spec)
+    except (ConfigError, OSError):  # the config file it was made with is gone: nothing to compare with
+        return {}
+    return {key: old for key, (old, _) in changes.items()}
 
 
 def folder_protocol(out: Path) -> dict[str, Any]:
@@ -174,7 +209,7 @@ def write_table(out: Path) -> str:
         iqm, low, high = iqm_ci(performance)
         report = row.report if row is not None else None
         lines.append(
-            f"| {row_label(name, row_runs, protocol)} | {len(row_runs)} | "
+            f"| {row_label(name, row_runs, protocol, out)} | {len(row_runs)} | "
             f"{np.mean(performance):.0f} ± {np.std(performance):.0f} | "
             f"{iqm:.0f} [{low:.0f}, {high:.0f}] | {np.mean(normalized):.0f} ± {np.std(normalized):.0f} | "
             f"{np.mean(auc):.1f} ± {np.std(auc):.1f} | "
@@ -202,7 +237,7 @@ def write_plot(out: Path) -> Path:
         grid = curves[0][0]
         values = np.stack([np.interp(grid, t, y) for t, y in curves])
         mean, std = values.mean(axis=0), values.std(axis=0)
-        label = row_label(name, row_runs, protocol)
+        label = row_label(name, row_runs, protocol, out)
         # A label with overrides can be long: wrapped, so the legend stays inside the figure
         (line,) = axes.plot(grid, mean, label=textwrap.fill(f"{label} ({len(curves)} seeds)", 90))
         axes.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
@@ -277,7 +312,7 @@ def write_diagnostics_plots(out: Path) -> list[Path]:
         grid[0, 0].legend(fontsize=7)
         for axes in grid[-1]:
             axes.set_xlabel("timesteps")
-        label = row_label(name, row_runs, protocol)
+        label = row_label(name, row_runs, protocol, out)
         figure.suptitle(textwrap.fill(f"{label}: what each update does ({runs[0]['env']})", 160))
         figure.tight_layout()
         path = out / f"diagnostics_{name}.png"
