@@ -86,7 +86,7 @@ def _variant(name: str, of: str, label: str, report: bool = True, **kwargs: Any)
 # sb3-hopper's tuned Hopper settings (zoo_configs/*_tuned.yml, docs/results/tuning.md): the report's
 # algorithm, each with its rollout unit in its label
 _TUNED = (
-    _variant("gae_reinforce_tuned", "gae_reinforce", "REINFORCE with GAE, tuned (8 envs x 8 steps)"),
+    _variant("gae_reinforce_tuned", "gae_reinforce", "REINFORCE with GAE, tuned (8 envs x 32 steps)"),
     _variant("reinforce_tuned", "reinforce", "REINFORCE without GAE, tuned (1 env x 4 complete episodes)"),
     # Not REINFORCE: 32-step windows bootstrapped with V at the cut are an n-step actor-critic (no report row)
     _variant("reinforce_nstep_tuned", "reinforce", "n-step actor-critic, REINFORCE's class (8 envs x 32 steps)",

@@ -96,8 +96,8 @@ def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
 
 def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix():
     plain, changed = {"spec": {"overrides": {}}}, {"spec": {"overrides": {"n_steps": 32}}}
-    assert row_label("gae_reinforce_tuned", [plain, plain]) == "REINFORCE with GAE, tuned (8 envs x 8 steps)"
-    assert row_label("gae_reinforce_tuned", [changed]).endswith("(8 envs x 8 steps), overridden: n_steps=32")
+    assert row_label("gae_reinforce_tuned", [plain, plain]) == "REINFORCE with GAE, tuned (8 envs x 32 steps)"
+    assert row_label("gae_reinforce_tuned", [changed]).endswith("(8 envs x 32 steps), overridden: n_steps=32")
     assert row_label("gae_reinforce_tuned", [{}], {"extra": {"n_envs": 1}}).endswith(", overridden: n_envs=1")
     assert row_label("gae_reinforce_tuned", [plain, changed]).endswith(", runs with different overrides")
     # A legacy folder's overrides count for the rows that take them only (buffer_size is SAC's, not REINFORCE's)
@@ -227,7 +227,7 @@ def test_tuned_row_and_zoo_key_overrides(tmp_path):
     assert not any("error" in run for run in runs)
     run = tmp_path / "runs" / "gae_reinforce_tuned" / "seed0"
     assert (run / "best_model_vecnormalize.pkl").is_file()
-    assert "REINFORCE with GAE, tuned (8 envs x 8 steps)" in (tmp_path / "table.md").read_text()
+    assert "REINFORCE with GAE, tuned (8 envs x 32 steps)" in (tmp_path / "table.md").read_text()
     from sb3_hopper.experiments.protocol import run_spec
     from sb3_hopper.run import build
 

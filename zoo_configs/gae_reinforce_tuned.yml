@@ -1,14 +1,20 @@
 # GAEReinforce, tuned for Hopper (sb3-hopper's own settings, not the report's): the report's entry is
 # gae_reinforce.yml. Each key below differs from the report's settings, with the reason and what undoing
 # it alone did in the leave-one-out ablation (normalized AUC at 100k steps, 3 seeds, tuned: 761 ± 272;
-# docs/results/tuning.md). Tuned on Hopper-v4 only; Hopper-v5 reuses the entry. Zoo format (rl_zoo3).
+# docs/results/tuning.md), made on the entry before its 1M-step stability screen. The screen
+# (docs/results/stability.md, variant fix14) then changed the rollout, the policy (squashed mean, initial
+# std 1) and the learning rates (decayed), so that a 1M-step run keeps what it learns: final (mean of the
+# last 3 evaluations) 735 ± 99 with the 8 x 8 entry (3 seeds), 2434 ± 863 with this one (5 seeds).
+# Tuned on Hopper-v4 only; Hopper-v5 reuses the entry.
+# Zoo format (rl_zoo3).
 Hopper-v4: &tuned
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
-  # 8 envs x 8 steps (64 transitions an update, bootstrapped with V at the cut) instead of one episode an
-  # update: about 1,500 actor updates in 100k steps, of equal size. One episode an update: -123.
+  # 8 envs x 32 steps (256 transitions an update, bootstrapped with V at the cut) instead of one episode an
+  # update: about 390 actor updates in 100k steps, of equal size. The ablation's 8 x 8 (one episode an
+  # update: -123 at 100k) drifts at 1M; 8 x 32 doubles its final score there (stability screen fix1).
   n_envs: 8
-  n_steps: 8
+  n_steps: 32
   # Running mean/std of observations and of discounted returns (VecNormalize): Hopper's positions,
   # velocities and rewards are on very different scales; the statistics are saved with the best
   # weights. The largest single change: without it, -521.
@@ -23,17 +29,22 @@ Hopper-v4: &tuned
   # The critic fits the lambda-return A + V (SB3's A2C/PPO) instead of the Monte-Carlo return, which
   # 8-step bootstrapped rollouts make a noisier target. Monte-Carlo target: -192.
   critic_target: 'lambda_return'
-  # Actor learning rate 1e-3 (report: 3e-4). 3e-4: -302.
-  learning_rate: !!float 1e-3
-  critic_learning_rate: !!float 1e-3
+  # Actor learning rate 1e-3 (report: 3e-4; 3e-4: -302 in the ablation), decayed linearly to 0 over the
+  # run (rl_zoo3's lin_ schedule), as the critic's: the last updates are the smallest, so a long run ends
+  # on the policy it has found instead of drifting from it (fix14 against fix12, the same without decay:
+  # final 2391 against 2072 on seeds 0-2).
+  learning_rate: lin_1e-3
+  critic_learning_rate: lin_1e-3
   # 20 critic steps an update (report: 80 on a whole episode); the batch is 64 transitions. 80: -138,
   # and slower.
   n_critic_updates: 20
   gamma: 0.99
   gae_lambda: 0.95
-  # Initial std exp(-0.5) = 0.61 (report: exp(0) = 1), the std head's bias; adopted after the ablation,
-  # where it was the one change tried on top that helped: performance 2662 ± 131 (tuned: 1376 ± 737),
-  # normalized AUC +36.
-  policy_kwargs: "dict(log_std_init=-0.5)"
+  # The Gaussian's mean squashed into the action bounds (tanh): without it most action means drift out
+  # of the bounds at 1M steps, where the env clips them and the gradient keeps pushing (stability
+  # screen fix4). Initial std 1, as the report's (log_std_init=0): the ablation's exp(-0.5) = 0.61
+  # scored higher at 100k (performance 2662 ± 131) but a 1M run with it keeps less (fix12 against fix5,
+  # std 1 against 0.61: final 2072 against 1345).
+  policy_kwargs: "dict(log_std_init=0.0, squash_mean=True)"
 
 Hopper-v5: *tuned
