@@ -181,7 +181,10 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--quick", action="store_true", help="tiny budgets, 2 seeds: every file in a few minutes")
     reproduce.add_argument("--dry-run", action="store_true", help="print the plan and a time estimate, train nothing")
     reproduce.add_argument(
-        "--redo", action="store_true", help="train again the runs made under another protocol (kept in OUT/superseded/)"
+        "--redo",
+        action="store_true",
+        help="train again the runs made under another protocol or entry, and those too old to be checked (no config.yml); "
+        "the old runs are kept in OUT/superseded/",
     )
     reproduce.add_argument(
         "-p", "--hyperparams", type=_override, nargs="+", action="extend", default=[], metavar="KEY=VALUE",

@@ -94,6 +94,18 @@ def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
     assert label in write_table(tmp_path)
 
 
+def test_a_run_without_its_entry_record_is_reused_with_a_warning_and_redone_with_redo(tmp_path):
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    (tmp_path / "runs" / "reinforce" / "seed0" / "config.yml").unlink()  # as a run made before config.yml
+    messages: list[str] = []
+    todo, reused = reproduce_module.plan(protocol, tmp_path, echo=messages.append)
+    assert (todo, len(reused)) == ([], 1)
+    assert any("1 runs of reinforce" in message and "unchecked; --redo" in message for message in messages)
+    assert reproduce_module.plan(protocol, tmp_path, redo=True, echo=lambda _: None) == ([("reinforce", 0)], [])
+    assert list((tmp_path / "superseded").glob("*/reinforce/seed0/result.json"))
+
+
 def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix():
     plain, changed = {"spec": {"overrides": {}}}, {"spec": {"overrides": {"n_steps": 32}}}
     assert row_label("gae_reinforce_tuned", [plain, plain]) == "REINFORCE with GAE, tuned (8 envs x 32 steps)"

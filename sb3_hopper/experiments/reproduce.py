@@ -5,9 +5,10 @@ A run is written to ``OUT/runs/ROW/seedS/`` in one rename of a finished temporar
 reads a half-written run. A rerun reuses a run only when what it was made under (its ``result.json``'s
 ``spec``; for a run of before that record, the folder's ``protocol.json``) matches what is asked, and stops
 with a message otherwise (``redo=True`` / ``--redo`` moves such runs to ``OUT/superseded/`` and trains them
-again); a corrupt run is redone, its folder moved aside. One reproduction at a time writes to a folder (a
-lock); its workers die with it. :func:`run_jobs` runs any list of (row, seed, protocol) jobs, each in a
-process of its own: a worker that crashes or is killed fails its run only.
+again). A run of before ``config.yml`` cannot be checked against an entry edited since: it is reused with a
+warning, and redone with ``--redo``. A corrupt run is redone, its folder moved aside. One reproduction at a
+time writes to a folder (a lock); its workers die with it. :func:`run_jobs` runs any list of (row, seed,
+protocol) jobs, each in a process of its own: a worker that crashes or is killed fails its run only.
 """
 
 import contextlib
@@ -131,10 +132,13 @@ def plan(
     """
     The (row, seed) runs still to do, and the results of those to reuse. A run is reused only when its record matches
     ``protocol``; one that does not raises a ReproduceError naming the runs and the differences (with ``redo``: it is
-    moved to ``OUT/superseded/`` and done again); a corrupt one is moved there with a warning and done again.
+    moved to ``OUT/superseded/`` and done again); a corrupt one is moved there with a warning and done again. A run
+    without ``config.yml`` (made before it was written) is reused with a warning that its entry is unchecked, and
+    with ``redo`` done again.
     """
     legacy = _legacy_protocol(out)
     todo, reused, mismatched, aside = [], [], [], []
+    unrecorded: dict[str, int] = {}  # reused runs made before config.yml, a row: their entry's keys are not known
     for row in protocol.rows:
         for seed in protocol.seeds:
             folder = run_dir(out, result_row(row, protocol), seed)
@@ -150,8 +154,13 @@ def plan(
             spec = run_spec(row, seed, protocol)
             recorded = result.get("spec") or (spec_record(run_spec(row, seed, legacy)) if legacy is not None else {})
             differences = record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec)
-            if not differences:
+            if not differences and redo and not (folder / "config.yml").is_file():
+                aside.append(folder)  # --redo: a run whose entry cannot be checked is done again too
+                todo.append((row, seed))
+            elif not differences:
                 reused.append(result)
+                if not (folder / "config.yml").is_file():
+                    unrecorded[row] = unrecorded.get(row, 0) + 1
             elif redo:
                 aside.append(folder)
                 todo.append((row, seed))
@@ -162,6 +171,11 @@ def plan(
         raise ReproduceError(
             f"{len(mismatched)} runs in {out} were made under another protocol: {shown}. Give the protocol they were "
             "made under, another --out, or --redo to train them again (the old runs move to superseded/)"
+        )
+    for row, count in unrecorded.items():
+        echo(
+            f"warning: {count} runs of {row} in {out} record no entry keys (made before config.yml): they are reused as "
+            "runs of the entry as it reads now, unchecked; --redo trains them again"
         )
     for folder in aside:
         target = out / "superseded" / time.strftime("%Y%m%d-%H%M%S") / folder.relative_to(out / "runs")
