@@ -42,7 +42,9 @@ def test_entry_loads_and_constructs(algo, env_id):
     entry = load_entry(algo, env_id, overrides={"buffer_size": 1000} if REGISTRY[algo].family == SAC else None)
     model = entry.make_model(seed=0)
     assert isinstance(model, REGISTRY[algo].algo_class)
-    assert model.env.num_envs == entry.n_envs and entry.n_timesteps == 100_000
+    # The report's budget, but for the entry tuned for 1M-step runs (docs/results/stability.md)
+    assert model.env.num_envs == entry.n_envs
+    assert entry.n_timesteps == (1_000_000 if algo == "gae_reinforce_tuned" else 100_000)
 
 
 @pytest.mark.parametrize("algo", REPORT_ALGOS)

@@ -8,7 +8,11 @@
 # Tuned on Hopper-v4 only; Hopper-v5 reuses the entry.
 # Zoo format (rl_zoo3).
 Hopper-v4: &tuned
-  n_timesteps: !!float 1e5
+  # The budget the entry is tuned for: 1M steps (the stability screen's). The decayed learning rates and the
+  # larger rollout trade early learning for a policy that keeps: at 100k steps (docs/results/tuned_100k) it
+  # scores 680 ± 89 (normalized AUC 401 ± 53), where the entry before the screen (commit 14f5973) scored
+  # 1989 ± 843 (AUC 719 ± 155).
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   # 8 envs x 32 steps (256 transitions an update, bootstrapped with V at the cut) instead of one episode an
   # update: about 390 actor updates in 100k steps, of equal size. The ablation's 8 x 8 (one episode an
