@@ -163,7 +163,7 @@ def _entry_then(name: str, run: dict[str, Any], overrides: dict[str, Any], out: 
     )
     try:
         changes = entry_changes(run_dir(out, name, run["seed"]), spec)
-    except (ConfigError, OSError):  # the config file it was made with is gone: nothing to compare with
+    except (ConfigError, OSError, ImportError):  # its config file is gone, or its engine not installed: not compared
         return {}
     return {key: old for key, (old, _) in changes.items()}
 
