@@ -140,6 +140,10 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
         "entropy bonus 0.01": {"ent_coef": 0.01},
         "action mean squashed into the bounds": {"policy_kwargs": "dict(squash_mean=True)"},
+        # The squashed mean (fix2) is the one change that took a seed off standing (seed 1: 2568 at 900k steps), on a
+        # curve that still swings: with the decay that kept the GAE entry's runs (its fix14)
+        "action mean squashed into the bounds, learning rates decayed linearly to 0": {
+            "policy_kwargs": "dict(squash_mean=True)", **_LR_DECAY},
     },
     "one_step_ac_online_tuned": {
         "learning rates decayed linearly to 0 (lin_3e-4, lin_1e-3)": {
