@@ -134,8 +134,9 @@ def entry_changes(folder: Path, spec: RunSpec) -> dict[str, tuple[Any, Any]]:
     """
     The keys in which the entry a run was made with (its ``config.yml``'s ``hyperparams``) differs from the entry as it
     reads now, with the run's value and today's: a config file edited since the run, which its recorded spec (that
-    names the entry, not its keys) misses. A run without ``config.yml`` (made before it was written) is not compared;
-    an unreadable one gives the key ``config.yml`` and the error's name.
+    names the entry, not its keys) misses. A run without ``config.yml`` (made before it was written) is not compared.
+
+    :raises ConfigError: the run's ``config.yml`` is unreadable
     """
     path = folder / "config.yml"
     if not path.is_file():
@@ -143,7 +144,7 @@ def entry_changes(folder: Path, spec: RunSpec) -> dict[str, tuple[Any, Any]]:
     try:
         recorded = yaml.safe_load(path.read_text())["hyperparams"]
     except (yaml.YAMLError, TypeError, KeyError) as error:
-        return {"config.yml": (f"unreadable ({type(error).__name__})", None)}
+        raise ConfigError(f"config.yml is unreadable ({type(error).__name__})") from None
     entry = load_spec_entry(spec)
     # Through YAML as config.yml was written, so that a value compares as the record holds it
     wanted = yaml.safe_load(yaml.safe_dump(dict(entry.raw) if entry is not None else {}, sort_keys=False))
@@ -155,10 +156,11 @@ def entry_changes(folder: Path, spec: RunSpec) -> dict[str, tuple[Any, Any]]:
 
 
 def entry_differences(folder: Path, spec: RunSpec) -> list[str]:
-    """:func:`entry_changes` as sentences: ``entry key gamma: 0.5 -> 0.99``."""
-    changes = entry_changes(folder, spec)
-    if "config.yml" in changes:
-        return [f"config.yml is {changes['config.yml'][0]}"]
+    """:func:`entry_changes` as sentences (``entry key gamma: 0.5 -> 0.99``; an unreadable ``config.yml`` says so)."""
+    try:
+        changes = entry_changes(folder, spec)
+    except ConfigError as error:
+        return [str(error)]
     return [f"entry key {key}: {old!r} -> {new!r}" for key, (old, new) in changes.items()]
 
 

@@ -92,6 +92,10 @@ def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
     label = "REINFORCE without GAE, made with an earlier version of the entry (gamma=0.5)"
     assert row_label("reinforce", load_runs(tmp_path), None, tmp_path) == label
     assert label in write_table(tmp_path)
+    # A config.yml that cannot be read is not reused either, and says so
+    config.write_text("hyperparams: [unclosed")
+    with pytest.raises(reproduce_module.ReproduceError, match=r"config.yml is unreadable \(\w+\)"):
+        reproduce_module.plan(protocol, tmp_path)
 
 
 def test_a_run_without_its_entry_record_is_reused_with_a_warning_and_redone_with_redo(tmp_path):

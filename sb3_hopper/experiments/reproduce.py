@@ -138,7 +138,7 @@ def plan(
     """
     legacy = _legacy_protocol(out)
     todo, reused, mismatched, aside = [], [], [], []
-    unrecorded: dict[str, int] = {}  # reused runs made before config.yml, a row: their entry's keys are not known
+    unrecorded: dict[str, int] = {}  # a row's reused runs made before config.yml
     for row in protocol.rows:
         for seed in protocol.seeds:
             folder = run_dir(out, result_row(row, protocol), seed)
@@ -154,18 +154,16 @@ def plan(
             spec = run_spec(row, seed, protocol)
             recorded = result.get("spec") or (spec_record(run_spec(row, seed, legacy)) if legacy is not None else {})
             differences = record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec)
-            if not differences and redo and not (folder / "config.yml").is_file():
-                aside.append(folder)  # --redo: a run whose entry cannot be checked is done again too
-                todo.append((row, seed))
-            elif not differences:
-                reused.append(result)
-                if not (folder / "config.yml").is_file():
-                    unrecorded[row] = unrecorded.get(row, 0) + 1
-            elif redo:
+            unchecked = not (folder / "config.yml").is_file()  # made before it: its entry's keys are not known
+            if redo and (differences or unchecked):
                 aside.append(folder)
                 todo.append((row, seed))
-            else:
+            elif differences:
                 mismatched.append(f"{folder.relative_to(out)} ({'; '.join(differences)})")
+            else:
+                reused.append(result)
+                if unchecked:
+                    unrecorded[row] = unrecorded.get(row, 0) + 1
     if mismatched:
         shown = "; ".join(mismatched[:3]) + (f"; and {len(mismatched) - 3} more" if len(mismatched) > 3 else "")
         raise ReproduceError(
