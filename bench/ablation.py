@@ -144,6 +144,11 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # curve that still swings: with the decay that kept the GAE entry's runs (its fix14)
         "action mean squashed into the bounds, learning rates decayed linearly to 0": {
             "policy_kwargs": "dict(squash_mean=True)", **_LR_DECAY},
+        # fix3's decay freezes the policy before a seed leaves standing. What keeps standing still without it: the
+        # TD errors of a standing episode shrink to a std of 1e-3-1e-2, and standardising them makes the actor
+        # follow noise. The squashed mean with the TD errors as they are (an update as small as its errors)
+        "action mean squashed into the bounds, advantages not standardised": {
+            "policy_kwargs": "dict(squash_mean=True)", "normalize_advantage": False},
     },
     "one_step_ac_online_tuned": {
         "learning rates decayed linearly to 0 (lin_3e-4, lin_1e-3)": {
@@ -153,6 +158,11 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # The tuned entry's diagnostics (1M, 3 seeds): the std grows, up to the default ceiling exp(2) in some
         # states, while the return falls; a ceiling of exp(0) = 1 instead
         "std ceiling 1: log-std bounds (-5, 0)": {"policy_kwargs": "dict(log_std_bounds=(-5.0, 0.0))"},
+        # Neither the decay nor the std's bounds change the fall; the squashed mean (fix2) took one seed to a hop it
+        # lost again. An online update follows 16 one-step TD errors: 64 envs give 4x the transitions an update
+        # (still one step each, so still the one-step actor-critic), alone and with the squashed mean
+        "64 envs (4x the transitions an update)": {"n_envs": 64},
+        "action mean squashed into the bounds, 64 envs": {"policy_kwargs": "dict(squash_mean=True)", "n_envs": 64},
     },
 }  # fmt: skip
 
