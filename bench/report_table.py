@@ -23,7 +23,7 @@ ROWS = (
     ("gae_reinforce", "report_1m", "1M", "tuned_1m", "gae_reinforce_tuned"),
     ("reinforce", "report_1m", "1M", "tuned_1m", "reinforce_tuned"),
     ("one_step_ac_online", "report_1m", "1M", "tuned_1m", "one_step_ac_online_tuned"),
-    ("one_step_ac", "report_1m", "1M", "tuned_1m_sparse_eval", "one_step_ac_tuned"),
+    ("one_step_ac", "report_1m", "1M", "tuned_1m", "one_step_ac_tuned"),
     ("sac_auto", "report_sac_100k", "100k", None, None),
     ("sac_fixed", "report_sac_100k", "100k", None, None),
 )
