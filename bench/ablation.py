@@ -163,6 +163,11 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # (still one step each, so still the one-step actor-critic), alone and with the squashed mean
         "64 envs (4x the transitions an update)": {"n_envs": 64},
         "action mean squashed into the bounds, 64 envs": {"policy_kwargs": "dict(squash_mean=True)", "n_envs": 64},
+        # Nor does the batch. The one-step target is r + gamma V(s'), with r scaled by VecNormalize's running std of
+        # the discounted return, a scale that moves as the policy does: the rewards unscaled (observations still
+        # normalised), and a critic that tracks its target closer (4 steps an update instead of 1)
+        "rewards not scaled: VecNormalize on observations only": {"normalize": "dict(norm_obs=True, norm_reward=False)"},
+        "4 critic steps an update": {"n_critic_updates": 4},
     },
 }  # fmt: skip
 
