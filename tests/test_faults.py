@@ -19,10 +19,18 @@ ARGS = ["--rows", "reinforce", "one_step_ac", "--seeds", "0", "1", "--timesteps"
         "--eval-episodes", "1", "--final-episodes", "1", "--workers", "2"]  # fmt: skip
 
 
+def _as_from_a_shell() -> None:
+    """Ctrl-C as a shell leaves it to a command it starts: the default action, not blocked. A pytest-xdist worker
+    can have SIGINT ignored, which a child inherits, and Python then installs no KeyboardInterrupt handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def start(out: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "sb3_hopper.cli", "reproduce", "--out", str(out), *ARGS, *extra],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=_as_from_a_shell,
     )  # fmt: skip
 
 
@@ -38,13 +46,13 @@ def wait_for(condition, timeout: float = 60.0) -> None:
         time.sleep(0.2)
 
 
-def assert_whole(out: Path, timesteps: int = 1500) -> list[dict]:
-    """Every run folder holds a whole run of ``timesteps`` (ARGS's), and the table counts exactly those."""
+def assert_whole(out: Path) -> list[dict]:
+    """Every run folder holds a whole run, and the table counts exactly those."""
     runs = load_runs(out)
     for run in runs:
         folder = out / "runs" / run["row"] / f"seed{run['seed']}"
         assert {"result.json", "evaluations.npz", "config.yml"} <= {path.name for path in folder.iterdir()}
-        assert run["spec"]["timesteps"] == timesteps and run["timesteps"] >= timesteps
+        assert run["spec"]["timesteps"] == 1500 and run["timesteps"] >= 1500
     return runs
 
 
@@ -80,19 +88,16 @@ def test_a_killed_worker_fails_its_run_only(tmp_path):
 
 def test_ctrl_c_starts_nothing_new_and_says_how_to_resume(tmp_path):
     out = tmp_path / "results"
-    # Runs 4x longer than ARGS's: with 1500 steps the last two runs could end (and the command exit 0) between
-    # seeing the workers and the Ctrl-C, on cores shared with other tests
-    longer = ("--timesteps", "6000")
-    process = start(out, *longer)
+    process = start(out)
     wait_for(lambda: len(children(process.pid)) == 2)
     os.killpg(process.pid, signal.SIGINT)  # as a terminal sends it, to the whole group
     stdout, err = process.communicate(timeout=60)
     assert process.returncode == 130
     assert "the same command resumes the missing ones" in stdout and "interrupted" in err and "Traceback" not in err
     assert len(list(out.glob("runs/*/seed*/result.json"))) < 4 and not children(process.pid)
-    rerun = start(out, *longer)
+    rerun = start(out)
     rerun.communicate(timeout=300)
-    assert rerun.returncode == 0 and len(assert_whole(out, 6000)) == 4
+    assert rerun.returncode == 0 and len(assert_whole(out)) == 4
 
 
 def test_a_second_reproduction_of_the_same_folder_is_refused(tmp_path, capsys):
