@@ -1,14 +1,18 @@
 """Faults against `sb3-hopper reproduce`: a killed main process, a killed worker, Ctrl-C, a corrupt run, another
-protocol, a second reproduction. After each, every run a table counts is whole and the table says what ran."""
+protocol, a second reproduction. After each, every run a table counts is whole and the table says what ran.
+A results folder as a ledger: a call of another protocol, a copied or moved run, an edited record, typed garbage."""
 
 import json
 import os
+import re
+import shutil
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sb3_hopper.cli import main
@@ -134,7 +138,7 @@ def test_another_protocol_on_the_same_folder_is_refused_then_redone_on_request(f
     changed = [*ARGS[: ARGS.index("--eval-episodes")], "--eval-episodes", "2", *ARGS[ARGS.index("--final-episodes") :]]
     assert main(["reproduce", "--out", str(finished), *changed]) == 2
     err = capsys.readouterr().err
-    assert "4 runs in" in err and "eval_episodes: 1 -> 2" in err and "--redo" in err
+    assert "is a results folder of another protocol" in err and "eval_episodes 1 (this call: 2)" in err and "--redo" in err
     assert json.loads((finished / "runs" / "reinforce" / "seed0" / "result.json").read_text()) == before  # untouched
     assert "evaluation of 1 deterministic episodes" in (finished / "table.md").read_text()  # the table still says what ran
     assert main(["reproduce", "--out", str(finished), *changed, "--redo"]) == 0
@@ -151,3 +155,199 @@ def test_a_killed_worker_is_retried_when_asked(tmp_path):
     os.kill(children(process.pid)[0], signal.SIGKILL)
     process.communicate(timeout=300)
     assert process.returncode == 0 and len(assert_whole(out)) == 4  # the killed run, tried again, finished
+
+
+# A results folder is a ledger: a table never mixes protocols or envs, never counts a copy, never trusts a name over a
+# run's own record, never overwrites a user's files; a run's garbage is named in the table, never a traceback.
+
+# Runs of a few seconds: two evaluations and the one at the start
+SMALL = ["--rows", "reinforce", "--timesteps", "600", "--eval-freq", "300", "--eval-episodes", "1",
+         "--final-episodes", "1", "--eval-envs", "1", "--workers", "1"]  # fmt: skip
+
+
+def exit_code(argv):
+    try:
+        return main(argv)
+    except SystemExit as error:  # argparse's own refusals
+        return error.code
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("made") / "results"
+    assert main(["reproduce", *SMALL, "--seeds", "0", "1", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture
+def results(made, tmp_path) -> Path:
+    """A copy of a finished folder of two REINFORCE runs (seeds 0 and 1) of 600 steps, for a test to spoil."""
+    out = tmp_path / "results"
+    shutil.copytree(made, out)
+    return out
+
+
+def table(out: Path, capsys) -> tuple[int, str, str]:
+    code = exit_code(["table", str(out)])
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    return code, (out / "table.md").read_text() if (out / "table.md").is_file() else "", captured.err
+
+
+def row_line(text: str) -> str:
+    (line,) = [line for line in text.splitlines() if line.startswith("| REINFORCE without GAE")]
+    return line
+
+
+def test_a_call_of_another_budget_or_env_is_refused_before_training(results, capsys):
+    before = sorted(path.name for path in (results / "runs" / "reinforce").iterdir())
+    capsys.readouterr()
+    later = [*SMALL[: SMALL.index("--timesteps")], "--timesteps", "1800", *SMALL[SMALL.index("--eval-freq") :]]
+    assert exit_code(["reproduce", *later, "--seeds", "2", "--out", str(results)]) == 2
+    err = capsys.readouterr().err
+    assert "is a results folder of another protocol than this call's: timesteps 600 (this call: 1800)" in err
+    assert exit_code(["reproduce", *SMALL, "--seeds", "2", "--env", "HalfCheetah-v4", "--out", str(results)]) == 2
+    assert "env_id 'Hopper-v4' (this call: 'HalfCheetah-v4')" in capsys.readouterr().err
+    assert sorted(path.name for path in (results / "runs" / "reinforce").iterdir()) == before  # nothing trained
+    # --redo makes it a folder of the new protocol: the runs of the old one move aside, even those not asked for
+    assert exit_code(["reproduce", *later, "--seeds", "1", "--redo", "--out", str(results)]) == 0
+    assert "1 runs in" in capsys.readouterr().out  # seed 0, not asked for: moved, not trained again
+    text = (results / "table.md").read_text()
+    assert "Protocol: 1800 steps a run" in text and "| REINFORCE without GAE | 1 |" in text
+    assert len(list(results.glob("superseded/*/reinforce/seed*/result.json"))) == 2
+
+
+def test_the_header_is_the_runs_and_an_edited_record_relabels_nothing(results, capsys):
+    record = json.loads((results / "protocol.json").read_text())
+    (results / "protocol.json").write_text(json.dumps({**record, "timesteps": 3000, "eval_episodes": 7}))
+    code, text, err = table(results, capsys)
+    assert code == 0 and "3000 steps" not in text and "7 deterministic" not in text and "| REINFORCE" not in text
+    (line,) = [line for line in text.splitlines() if line.startswith("- `runs/reinforce/seed0`: made under another")]
+    assert "eval_episodes 1 (the folder's: 7)" in line and "timesteps 600 (the folder's: 3000)" in line
+    assert "runs/reinforce/seed1 is left out" in err
+    (results / "protocol.json").write_text(json.dumps({**record, "timesteps": "many"}))
+    code, _, err = table(results, capsys)
+    assert code == 2 and "protocol.json: timesteps is 'many': expected an integer >= 1" in err
+    (results / "protocol.json").write_text(json.dumps(record))
+    code, text, _ = table(results, capsys)
+    assert code == 0 and "Protocol: 600 steps a run; evaluation of 1 deterministic" in text
+
+
+@pytest.mark.parametrize("copy", ["seed0.bak", "seed0 (copy)", "seed00", "seed+0"])
+def test_a_copied_run_folder_is_named_and_never_counted(results, capsys, copy):
+    shutil.copytree(results / "runs" / "reinforce" / "seed0", results / "runs" / "reinforce" / copy)
+    code, text, err = table(results, capsys)
+    assert code == 0 and row_line(text).startswith("| REINFORCE without GAE | 2 |")
+    assert f"- `runs/reinforce/{copy}`: outside the layout runs/ROW/seedN" in text and copy in err
+    assert len((results / "results.csv").read_text().splitlines()) == 3
+
+
+def test_a_run_is_its_own_record_not_its_folder_name(results, capsys):
+    # A folder whose result.json repeats another's seed: two folders of one identity, an error naming both
+    shutil.copytree(results / "runs" / "reinforce" / "seed0", results / "runs" / "reinforce" / "seed7")
+    code, _, err = table(results, capsys)
+    assert code == 2 and "runs/reinforce/seed0 and runs/reinforce/seed7 both record the run reinforce seed 0" in err
+    assert exit_code(["reproduce", *SMALL, "--seeds", "0", "1", "--out", str(results)]) == 2  # before any training
+    assert "both record the run reinforce seed 0" in capsys.readouterr().err
+    shutil.rmtree(results / "runs" / "reinforce" / "seed7")
+    # A run moved under another row's folder: its record says reinforce, the folder another row
+    shutil.move(results / "runs" / "reinforce" / "seed1", results / "runs" / "one_step_ac" / "seed1")
+    code, text, _ = table(results, capsys)
+    assert code == 0 and row_line(text).startswith("| REINFORCE without GAE | 1 |") and "one-step" not in text
+    assert "`runs/one_step_ac/seed1`: its result.json is of reinforce seed 1, its folder of one_step_ac seed 1" in text
+
+
+def test_a_row_never_averages_runs_of_another_protocol_or_entry(results, capsys):
+    # A run of another budget put into the folder by hand: left out and named, the other counted
+    path = results / "runs" / "reinforce" / "seed1" / "result.json"
+    result = json.loads(path.read_text())
+    path.write_text(json.dumps({**result, "spec": {**result["spec"], "timesteps": 3000}}))
+    code, text, _ = table(results, capsys)
+    assert code == 0 and row_line(text).startswith("| REINFORCE without GAE | 1 |")
+    assert "`runs/reinforce/seed1`: made under another protocol: timesteps 3000 (the folder's: 600)" in text
+    path.write_text(json.dumps(result))
+    # A run of another entry (its config.yml's keys): left out and named
+    config = results / "runs" / "reinforce" / "seed0" / "config.yml"
+    config.write_text(config.read_text().replace("gamma: 0.99", "gamma: 0.5"))
+    code, text, _ = table(results, capsys)
+    assert code == 0 and row_line(text).startswith("| REINFORCE without GAE | 1 |")
+    assert "`runs/reinforce/seed0`: made with other entry keys than its row's other runs: gamma" in text
+
+
+# (file, what is written into it) of seed 1: each is named in table.md and the run left out, the other run counted
+GARBAGE = {
+    "performance a string": ("result.json", lambda result: {**result, "performance": "abc"}, "performance is 'abc'"),
+    "performance null": ("result.json", lambda result: {**result, "performance": None}, "performance is None"),
+    "auc a list": ("result.json", lambda result: {**result, "auc": [1, 2]}, "auc is [1, 2]"),
+    "seed a string": ("result.json", lambda result: {**result, "seed": "1"}, "seed is '1'"),
+    "seed a bool": ("result.json", lambda result: {**result, "seed": True}, "seed is True"),
+    "row a number": ("result.json", lambda result: {**result, "row": 3}, "row is 3"),
+    "performance infinite": ("result.json", lambda result: {**result, "performance": float("inf")}, "performance is inf"),
+    "spec a string": ("result.json", lambda result: {**result, "spec": "x"}, "spec is 'x'"),
+    "a list": ("result.json", lambda result: [result], "result.json is list, not a mapping"),
+    "truncated": ("result.json", None, "result.json is unreadable"),
+    "an empty curve": ("evaluations.npz", {"timesteps": np.zeros(0), "results": np.zeros((0, 1))}, "an empty curve"),
+    "a curve of strings": ("evaluations.npz", {"timesteps": np.array(["a"]), "results": np.array([["b"]])}, "not a curve"),
+    "a curve with NaN": ("evaluations.npz", {"timesteps": np.arange(2), "results": np.array([[1.0], [np.nan]])},
+                         "non-finite returns"),
+    "config.yml a list": ("config.yml", "- 1\n- 2\n", "config.yml is not a run's record"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", GARBAGE)
+def test_typed_garbage_in_a_run_is_a_named_left_out_run(results, capsys, case):
+    name, content, message = GARBAGE[case]
+    path = results / "runs" / "reinforce" / "seed1" / name
+    if name == "result.json":
+        text = path.read_text()
+        path.write_text(text[:30] if content is None else json.dumps(content(json.loads(text))))
+    elif name == "evaluations.npz":
+        np.savez(path, **content)
+    else:
+        path.write_text(content)
+    code, text, err = table(results, capsys)
+    assert code == 0 and row_line(text).startswith("| REINFORCE without GAE | 1 |"), text
+    (line,) = [line for line in text.splitlines() if line.startswith("- `runs/reinforce/seed1`")]
+    assert message in line and "runs/reinforce/seed1 is left out" in err
+    assert exit_code(["plot", str(results)]) == 0 and "Traceback" not in capsys.readouterr().err
+
+
+def test_a_garbage_diagnostics_file_is_named_and_the_figures_are_made(results, capsys):
+    (results / "runs" / "reinforce" / "seed0" / "diagnostics.csv").write_text("timesteps,kl\n1,abc\n")
+    (results / "runs" / "reinforce" / "seed1" / "diagnostics.csv").write_text("kl\n1\n")
+    assert exit_code(["plot", str(results)]) == 0
+    err = capsys.readouterr().err
+    assert "seed0/diagnostics.csv is left out of the diagnostics" in err and "has no timesteps column" in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "there", [{"results.csv": "mine\n"}, {"table.md": "# my notes\n"}, {"protocol.json": '{"mine": 1}'}, {"a.txt": ""}]
+)
+def test_out_into_a_folder_that_is_not_ours_is_refused_and_nothing_is_touched(tmp_path, capsys, there):
+    out = tmp_path / "mine"
+    out.mkdir()
+    for name, text in there.items():
+        (out / name).write_text(text)
+    assert exit_code(["reproduce", *SMALL, "--seeds", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert re.search(r"--out .*mine is a folder that is not a results folder|mine/protocol.json is not the record", err)
+    assert "Traceback" not in err and {path.name: path.read_text() for path in out.iterdir()} == there
+    assert exit_code(["reproduce", *SMALL, "--seeds", "0", "--out", str(out / next(iter(there)))]) == 2
+    assert "is a file: give a folder" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--seeds", "0", "0"], r"seeds=\[0, 0\] names 0 twice: give each once"),
+        (["--seeds", "1", "--rows", "reinforce", "reinforce"], r"rows=\['reinforce', 'reinforce'\] names reinforce twice"),
+        (["--seeds", "0", "--timesteps", "200"], r"timesteps=200 is below eval_freq=300: a run would be scored on its "
+                                                r"untrained weights"),
+    ],
+    ids=["duplicate seeds", "duplicate rows", "timesteps below eval_freq"],
+)  # fmt: skip
+def test_reproduce_refuses_a_meaningless_call(tmp_path, capsys, argv, message):
+    assert exit_code(["reproduce", *SMALL, *argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err) and "Traceback" not in err and not (tmp_path / "out").exists()

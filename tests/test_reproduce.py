@@ -86,6 +86,9 @@ def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
     record = yaml.safe_load(config.read_text())
     record["hyperparams"]["gamma"] = 0.5
     config.write_text(yaml.safe_dump(record, sort_keys=False))
+    folder = json.loads((tmp_path / "protocol.json").read_text())  # the folder's record of its rows' entries, too
+    folder["entries"]["reinforce"]["gamma"] = 0.5
+    (tmp_path / "protocol.json").write_text(json.dumps(folder))
     with pytest.raises(reproduce_module.ReproduceError, match=r"entry key gamma: 0.5 -> 0.99"):
         reproduce_module.plan(protocol, tmp_path)
     # Its table does not give it today's label alone: the label is the entry's as it reads now
@@ -122,9 +125,10 @@ def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix
 
 def test_half_written_run_is_never_read_and_is_redone(results, tmp_path):
     out = tmp_path / "partial"
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
+    reproduce_module.start(protocol, out)  # the folder and its record, as a reproduction makes them before its runs
     (out / "runs" / "reinforce" / ".seed0.tmp").mkdir(parents=True)
     (out / "runs" / "reinforce" / ".seed0.tmp" / "evaluations.npz").write_text("half")
-    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
     assert reproduce_module.plan(protocol, out) == ([("reinforce", 0)], [])
     runs = reproduce(protocol, out, workers=1, echo=lambda _: None)
     assert runs[0]["row"] == "reinforce" and not (out / "runs" / "reinforce" / ".seed0.tmp").exists()

@@ -105,6 +105,17 @@ def check_protocol(protocol: Protocol) -> None:
 
     :raises ValueError: naming the override or value and what is accepted
     """
+    for name, values in (("seeds", protocol.seeds), ("rows", protocol.rows)):
+        repeated = sorted({value for value in values if list(values).count(value) > 1}, key=str)
+        if repeated:
+            raise ValueError(f"{name}={list(values)} names {', '.join(map(str, repeated))} twice: give each once")
+    if not protocol.rows or not protocol.seeds:
+        raise ValueError(f"rows={list(protocol.rows)}, seeds={list(protocol.seeds)}: expected one row and one seed at least")
+    if protocol.timesteps < protocol.eval_freq:
+        raise ValueError(
+            f"timesteps={protocol.timesteps} is below eval_freq={protocol.eval_freq}: a run would be scored on its "
+            "untrained weights (its only evaluation is the one at the start); give timesteps >= eval_freq"
+        )
     targets = {row: result_row(row, protocol) for row in protocol.rows}
     for key, value in protocol.extra.items():
         if not any(accepted_overrides(target, {key: value}) for target in targets.values()):

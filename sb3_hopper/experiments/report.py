@@ -1,7 +1,6 @@
 """The results table and the learning-curve figure of a ``reproduce`` folder, rebuilt from its runs alone."""
 
 import csv
-import json
 import sys
 import textwrap
 from collections.abc import Callable
@@ -13,6 +12,7 @@ import numpy as np
 from sb3_hopper import registry
 from sb3_hopper.common.config import ConfigError
 from sb3_hopper.configs import RunOptions
+from sb3_hopper.experiments.folder import FINAL_EVALUATIONS, KEPT, FolderRuns, read_record, scan
 from sb3_hopper.experiments.protocol import run_dir
 from sb3_hopper.run import RunSpec, accepted_overrides, entry_changes
 
@@ -20,46 +20,9 @@ RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance
                   "best_eval_mean", "best_eval_at", "final", "kept", "auc", "auc_normalized", "evaluations",
                   "train_seconds")  # fmt: skip
 
-# What a user who keeps the last model gets, beside the best weights' performance: "final" is the mean return of the
-# last FINAL_EVALUATIONS periodic evaluations of a run, and a run "kept" what it learned when its final is at least
-# KEPT x its performance (issue 16's criterion); "best_eval_at" is the timestep of the best periodic evaluation (the
-# best weights'). All three come from evaluations.npz when the run is loaded.
-FINAL_EVALUATIONS = 3
-KEPT = 0.8
-
-
 # The report does not state its AUC's unit; its figures fit numpy.trapz of the mean return over timesteps divided by
 # 1e6 (its 41 for REINFORCE with GAE: an average return of 410 over the first 100k steps, its 79 for SAC: 790)
 AUC_UNIT = 1e6
-
-
-# What a finished run's result.json must hold for a table to count it
-REQUIRED_KEYS = ("row", "seed", "env", "timesteps", "performance", "auc", "auc_normalized", "evaluations")
-
-
-def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
-    """A finished run's result, or None and what is wrong with the folder (unreadable, incomplete, no curve)."""
-    try:
-        result = json.loads((folder / "result.json").read_text())
-    except (OSError, ValueError) as error:
-        return None, f"result.json is unreadable ({type(error).__name__}: {error})"
-    missing = [key for key in REQUIRED_KEYS if not isinstance(result, dict) or key not in result]
-    if missing:
-        return None, f"result.json lacks {', '.join(missing)}"
-    try:
-        with np.load(folder / "evaluations.npz") as data:
-            timesteps = data["timesteps"]
-            results = data["results"] if len(timesteps) == len(data["results"]) else None
-    except (OSError, ValueError, KeyError) as error:
-        return None, f"evaluations.npz is unreadable ({type(error).__name__})"
-    if results is None:
-        return None, "evaluations.npz is not a curve (its timesteps and results differ in length)"
-    if len(results):
-        means = results.reshape(len(results), -1).mean(axis=1)
-        result["best_eval_at"] = int(timesteps[int(np.argmax(means))])  # the first best, as EvalCallback saves it
-        result["final"] = float(np.mean(means[-FINAL_EVALUATIONS:]))
-        result["kept"] = bool(result["final"] >= KEPT * result["performance"])
-    return result, None
 
 
 def _to_stderr(message: str) -> None:
@@ -67,25 +30,15 @@ def _to_stderr(message: str) -> None:
 
 
 def load_runs(out: Path, warn: Callable[[str], None] = _to_stderr) -> list[dict[str, Any]]:
-    """Every finished run of a results folder (a run's folder appears only once it is complete); a run folder that is
-    not whole (unreadable or incomplete result.json, no curve) is named through ``warn`` and left out."""
-    if not (out / "runs").is_dir():
-        raise FileNotFoundError(f"{out} holds no runs (no {out / 'runs'} folder): give a results folder of reproduce")
-    runs = []
-    for folder in sorted(path.parent for path in (out / "runs").glob("*/seed*/result.json")):
-        result, problem = load_result(folder)
-        if result is None:
-            warn(f"warning: {folder.relative_to(out)} is left out: {problem}")
-        else:
-            runs.append(result)
-    order = list(registry.REGISTRY)
-    return sorted(runs, key=lambda run: (order.index(run["row"]) if run["row"] in order else len(order), run["seed"]))
+    """The runs a table of ``out`` counts (:func:`sb3_hopper.experiments.folder.scan`); every run folder left out is
+    named through ``warn`` with the reason."""
+    return scan(out, warn).runs
 
 
 def load_curve(out: Path, row: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """A run's evaluation curve: timesteps and mean return."""
     data = np.load(run_dir(out, row, seed) / "evaluations.npz")
-    return data["timesteps"].astype(float), data["results"].mean(axis=1)
+    return data["timesteps"].astype(float), data["results"].reshape(len(data["results"]), -1).mean(axis=1)
 
 
 def iqm_ci(values: list[float], confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
@@ -169,28 +122,48 @@ def _entry_then(name: str, run: dict[str, Any], overrides: dict[str, Any], out: 
 
 
 def folder_protocol(out: Path) -> dict[str, Any]:
-    """A results folder's ``protocol.json`` (that of its last ``reproduce`` call); empty where there is none."""
-    return json.loads((out / "protocol.json").read_text()) if (out / "protocol.json").is_file() else {}
+    """A results folder's record, ``protocol.json`` (:func:`~sb3_hopper.experiments.folder.read_record`); empty where
+    there is none."""
+    return read_record(out) or {}
 
 
-def write_table(out: Path) -> str:
-    """Write ``results.csv`` (one line a run) and ``table.md`` (the report's format); return the markdown."""
-    runs = load_runs(out)
+def _header(found: FolderRuns, runs: list[dict[str, Any]]) -> list[str]:
+    """The title and protocol line of a table: what its counted runs were made under (not what protocol.json says)."""
+    fields = found.fields
+    if fields is None:
+        return ["# Results", "", "No run of this folder is counted: the runs below are left out.", ""]
+    return [
+        f"# Results on {fields['env_id']}",
+        "",
+        f"Protocol: {fields['timesteps']} steps a run; evaluation of {fields['eval_episodes']} "
+        f"deterministic episodes every {fields['eval_freq']} steps and at the start{_batched(fields)}; "
+        f"performance = the best weights of a run over {fields['final_episodes']} episodes.",
+        "",
+    ]
+
+
+def _left_out(found: FolderRuns) -> list[str]:
+    """The section of a table that names the run folders it does not count (none: no section)."""
+    if not found.left_out:
+        return []
+    return ["", "## Not counted", "", *(f"- `{name}`: {why}" for name, why in found.left_out)]
+
+
+def write_table(out: Path, found: FolderRuns | None = None) -> str:
+    """Write ``results.csv`` (one line a counted run) and ``table.md`` (the report's format, and the run folders left
+    out with the reason); return the markdown. ``found``: the folder's :func:`scan`, where the caller has it."""
+    found = found or scan(out)
+    runs = found.runs
     with open(out / "results.csv", "w", newline="") as file:
         writer = csv.DictWriter(file, fieldnames=RESULT_COLUMNS, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(runs)
-    protocol = folder_protocol(out)
+    protocol = found.record or {}
     by_row: dict[str, list[dict[str, Any]]] = {}
     for run in runs:
         by_row.setdefault(run["row"], []).append(run)
     lines = [
-        f"# Results on {protocol.get('env_id', runs[0]['env'] if runs else '?')}",
-        "",
-        f"Protocol: {protocol.get('timesteps', '?')} steps a run; evaluation of {protocol.get('eval_episodes', '?')} "
-        f"deterministic episodes every {protocol.get('eval_freq', '?')} steps and at the start{_batched(protocol)}; "
-        f"performance = the best weights of a run over {protocol.get('final_episodes', '?')} episodes.",
-        "",
+        *_header(found, runs),
         "| algorithm | seeds | performance (mean ± std over seeds) | performance IQM [95% CI] "
         "| sample efficiency: AUC normalized = average return over the curve (mean ± std) "
         "| AUC in the report's unit: return x steps / 1e6 (mean ± std) "
@@ -216,20 +189,21 @@ def write_table(out: Path) -> str:
             f"{f'{np.mean(final):.0f} ± {np.std(final):.0f}' if final else '-'} | {kept}/{len(row_runs)} | "
             + (f"{report[0]:.0f} ± {report[1]:.0f} | {report[2]:.0f} ± {report[3]:.0f} |" if report else "- | - |")
         )
-    text = "\n".join(lines) + "\n"
+    text = "\n".join([*lines, *_left_out(found)]) + "\n"
     (out / "table.md").write_text(text)
     return text
 
 
-def write_plot(out: Path) -> Path:
-    """``learning_curves.png``: mean evaluation return vs timesteps, shaded ± std over seeds, a line per row."""
+def write_plot(out: Path, found: FolderRuns | None = None) -> Path:
+    """``learning_curves.png``: mean evaluation return vs timesteps, shaded ± std over seeds, a line per row (the runs
+    a table counts: ``found``, else the folder's :func:`scan`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = load_runs(out)
-    protocol = folder_protocol(out)
+    found = found or scan(out)
+    runs, protocol = found.runs, found.record or {}
     figure, axes = plt.subplots(figsize=(8, 5))
     for name in dict.fromkeys(run["row"] for run in runs):
         row_runs = [run for run in runs if run["row"] == name]
@@ -266,26 +240,37 @@ DIAGNOSTIC_PANELS = (
 )
 
 
-def load_diagnostics(folder: Path) -> dict[str, np.ndarray]:
-    """A run's ``diagnostics.csv`` as columns (an empty cell: NaN); empty where there is none."""
+def load_diagnostics(folder: Path, warn: Callable[[str], None] = _to_stderr) -> dict[str, np.ndarray]:
+    """A run's ``diagnostics.csv`` as columns (an empty cell: NaN); empty where there is none, or where it is not one
+    (named through ``warn``)."""
     path = folder / "diagnostics.csv"
     if not path.is_file():
         return {}
-    with path.open() as file:
-        rows = list(csv.DictReader(file))
-    return {key: np.array([float(row[key]) if row[key] else np.nan for row in rows]) for key in (rows[0] if rows else ())}
+    try:
+        with path.open() as file:
+            rows = list(csv.DictReader(file))
+        keys = rows[0] if rows else ()
+        columns = {key: np.array([float(row[key]) if row[key] else np.nan for row in rows]) for key in keys}
+    except (OSError, ValueError, TypeError, csv.Error) as error:
+        warn(f"warning: {path} is left out of the diagnostics: not a diagnostics file ({type(error).__name__})")
+        return {}
+    if columns and "timesteps" not in columns:
+        warn(f"warning: {path} is left out of the diagnostics: it has no timesteps column")
+        return {}
+    return columns
 
 
-def write_diagnostics_plots(out: Path) -> list[Path]:
+def write_diagnostics_plots(out: Path, found: FolderRuns | None = None) -> list[Path]:
     """``diagnostics_ROW.png`` for each row whose runs measured their updates (``--diagnostics-freq``): a panel a
-    quantity (:data:`DIAGNOSTIC_PANELS`), a line a seed, next to its evaluation curve."""
+    quantity (:data:`DIAGNOSTIC_PANELS`), a line a seed, next to its evaluation curve (the runs a table counts:
+    ``found``, else the folder's :func:`scan`; a ``diagnostics.csv`` that is not one is named and left out)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = load_runs(out)
-    protocol = folder_protocol(out)
+    found = found or scan(out)
+    runs, protocol = found.runs, found.record or {}
     paths = []
     for name in dict.fromkeys(run["row"] for run in runs):
         row_runs = [run for run in runs if run["row"] == name]
@@ -301,10 +286,12 @@ def write_diagnostics_plots(out: Path) -> list[Path]:
                 if key == "return":
                     x, y = load_curve(out, name, seed)
                 else:
-                    x, y = columns["timesteps"], columns.get(key, np.full(len(columns["timesteps"]), np.nan))
+                    missing = np.full(len(columns["timesteps"]), np.nan)
+                    x, y = columns["timesteps"], columns.get(key, missing)
                 axes.plot(x, y, color=color, lw=1, label=f"seed {seed}")
                 if key == "std_mean":
-                    axes.fill_between(x, columns["std_min"], columns["std_max"], color=color, alpha=0.15)
+                    low, high = columns.get("std_min", missing), columns.get("std_max", missing)
+                    axes.fill_between(x, low, high, color=color, alpha=0.15)
             axes.set_title(title, fontsize=9)
             if log:
                 axes.set_yscale("log")

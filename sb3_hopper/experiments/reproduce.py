@@ -23,7 +23,7 @@ import sys
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, replace
+from dataclasses import replace
 from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
@@ -31,8 +31,19 @@ from typing import Any
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_hopper.experiments.folder import (
+    FolderError,
+    check_ours,
+    differences,
+    load_result,
+    protocol_fields,
+    record_protocol,
+    run_fields,
+    scan,
+    write_record,
+)
 from sb3_hopper.experiments.protocol import Protocol, check_protocol, result_row, run_dir, run_spec
-from sb3_hopper.experiments.report import load_result, write_diagnostics_plots, write_plot, write_table
+from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.registry import SAC
 from sb3_hopper.run import build, entry_differences, record_differences, run, spec_record
 
@@ -112,31 +123,36 @@ def _worker(row: str, seed: int, protocol: Protocol, out: str, progress_bar: boo
         return {"row": row, "seed": seed, "error": traceback.format_exc(limit=5)}
 
 
-def _legacy_protocol(out: Path) -> Protocol | None:
-    """The protocol of the folder's earlier invocation, for its runs made before result.json recorded a spec."""
-    try:
-        data = json.loads((out / "protocol.json").read_text())
-    except (OSError, ValueError):
-        return None
-    fields = {key: value for key, value in data.items() if key in Protocol.__dataclass_fields__}
-    fields = {"eval_envs": 1, **fields}  # before the option, one env at a time
-    for key in ("seeds", "rows"):
-        if key in fields:
-            fields[key] = tuple(fields[key])
-    return replace(Protocol(), **fields)
-
-
 def plan(
     protocol: Protocol, out: Path, redo: bool = False, echo: Callable[[str], None] = print
 ) -> tuple[list[tuple[str, int]], list[dict[str, Any]]]:
     """
-    The (row, seed) runs still to do, and the results of those to reuse. A run is reused only when its record matches
-    ``protocol``; one that does not raises a ReproduceError naming the runs and the differences (with ``redo``: it is
-    moved to ``OUT/superseded/`` and done again); a corrupt one is moved there with a warning and done again. A run
-    without ``config.yml`` (made before it was written) is reused with a warning that its entry is unchecked, and
-    with ``redo`` done again.
+    The (row, seed) runs still to do, and the results of those to reuse.
+
+    The folder must be one of ours (:func:`~sb3_hopper.experiments.folder.check_ours`), of the env and protocol of
+    ``protocol`` (its record's :data:`~sb3_hopper.experiments.folder.FOLDER_FIELDS`), and hold no two runs of one
+    identity; else a ReproduceError says so before anything is trained. With ``redo`` a folder of another protocol
+    takes this one: each of its runs made under another moves to ``OUT/superseded/`` (and is trained again when this
+    call asks for it). A run is reused only when its record matches ``protocol``; one that does not raises a
+    ReproduceError naming the runs and the differences (with ``redo``: it is moved aside and done again); a corrupt
+    one, or one whose record is of another row or seed than its folder, is moved aside with a warning and done again.
+    A run without ``config.yml`` (made before it was written) is reused with a warning that its entry is unchecked,
+    and with ``redo`` done again.
     """
-    legacy = _legacy_protocol(out)
+    record = ours(out)
+    if record is not None and (out / "runs").is_dir():
+        try:
+            scan(out, warn=lambda _: None)  # two runs of one identity: refused before anything is trained
+        except FolderError as error:
+            raise ReproduceError(str(error)) from None
+    legacy = record_protocol(record) if record is not None else None
+    changed = differences(legacy, protocol) if legacy is not None else []
+    if changed and not redo:
+        raise ReproduceError(
+            f"{out} is a results folder of another protocol than this call's: {'; '.join(changed)}. Give the "
+            "folder's, another --out, or --redo to make it a folder of this protocol (its runs made under another "
+            "move to superseded/)"
+        )
     todo, reused, mismatched, aside = [], [], [], []
     unrecorded: dict[str, int] = {}  # a row's reused runs made before config.yml
     for row in protocol.rows:
@@ -146,6 +162,9 @@ def plan(
                 todo.append((row, seed))
                 continue
             result, problem = load_result(folder)
+            if result is not None and (result["row"], result["seed"]) != (result_row(row, protocol), seed):
+                problem = f"its result.json is of {result['row']} seed {result['seed']}"
+                result = None
             if result is None:
                 echo(f"warning: {folder} is not a whole run ({problem}): it is moved to superseded/ and done again")
                 aside.append(folder)
@@ -153,13 +172,13 @@ def plan(
                 continue
             spec = run_spec(row, seed, protocol)
             recorded = result.get("spec") or (spec_record(run_spec(row, seed, legacy)) if legacy is not None else {})
-            differences = record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec)
+            differences_ = record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec)
             unchecked = not (folder / "config.yml").is_file()  # made before it: its entry's keys are not known
-            if redo and (differences or unchecked):
+            if redo and (differences_ or unchecked):
                 aside.append(folder)
                 todo.append((row, seed))
-            elif differences:
-                mismatched.append(f"{folder.relative_to(out)} ({'; '.join(differences)})")
+            elif differences_:
+                mismatched.append(f"{folder.relative_to(out)} ({'; '.join(differences_)})")
             else:
                 reused.append(result)
                 if unchecked:
@@ -170,6 +189,14 @@ def plan(
             f"{len(mismatched)} runs in {out} were made under another protocol: {shown}. Give the protocol they were "
             "made under, another --out, or --redo to train them again (the old runs move to superseded/)"
         )
+    if changed:  # --redo on a folder of another protocol: the runs this call does not ask for move aside too
+        asked = {run_dir(out, result_row(row, protocol), seed) for row in protocol.rows for seed in protocol.seeds}
+        others = _made_under_another(out, protocol, legacy, asked)
+        if others:
+            echo(f"warning: {len(others)} runs in {out} that this call does not ask for were made under the folder's "
+                 f"protocol of before ({', '.join(str(f.relative_to(out)) for f in others[:5])}"
+                 f"{', ...' if len(others) > 5 else ''}): they move to superseded/ and are not trained again")  # fmt: skip
+            aside += others
     for row, count in unrecorded.items():
         echo(
             f"warning: {count} runs of {row} in {out} record no entry keys (made before config.yml): they are reused as "
@@ -182,10 +209,31 @@ def plan(
     return todo, reused
 
 
+def _made_under_another(out: Path, protocol: Protocol, legacy: Protocol | None, asked: set[Path]) -> list[Path]:
+    """The run folders of ``out`` outside ``asked`` whose runs were not made under ``protocol``."""
+    others = []
+    for folder in sorted((out / "runs").glob("*/seed*")) if (out / "runs").is_dir() else []:
+        if folder in asked or not folder.is_dir():
+            continue
+        result, _ = load_result(folder)
+        if result is None or run_fields(result, folder, legacy) != protocol_fields(result["row"], protocol):
+            others.append(folder)
+    return others
+
+
+def ours(out: Path) -> dict[str, Any] | None:
+    """The record of ``out``, a results folder of ours (None: a new one); a ReproduceError for any other path."""
+    try:
+        return check_ours(out)
+    except FolderError as error:
+        raise ReproduceError(str(error)) from None
+
+
 @contextlib.contextmanager
 def folder_lock(out: Path) -> Iterator[None]:
     """Hold ``OUT/.lock`` while a reproduction writes to ``out``: a second one is refused (the lock goes with the
-    process that holds it, and with its workers)."""
+    process that holds it, and with its workers), and so is a path that is not a results folder of ours."""
+    ours(out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / ".lock", "a+") as lock:
         try:
@@ -387,11 +435,16 @@ def reproduce(
 def start(
     protocol: Protocol, out: Path, redo: bool = False, echo: Callable[[str], None] = print
 ) -> tuple[list[tuple[str, int]], list[dict[str, Any]]]:
-    """Check the runs already in ``out`` (:func:`plan`), then write ``protocol.json``; return the runs still to do and
-    the results of those reused."""
+    """Check the folder and the runs already in ``out`` (:func:`plan`), then write its record (``protocol.json``: made
+    with the folder, the rows, seeds and entries of this call added); return the runs still to do and the results of
+    those reused."""
+    record = ours(out)
     out.mkdir(parents=True, exist_ok=True)
     todo, reused = plan(protocol, out, redo, echo)
-    (out / "protocol.json").write_text(json.dumps(asdict(protocol), indent=2) + "\n")
+    if record is not None and differences(record_protocol(record), protocol):  # --redo: the folder takes this protocol
+        # Its rows' runs of before are in superseded/ now: their entries go, the rows and seeds asked stay
+        record = {key: record[key] for key in ("rows", "seeds", "created") if key in record}
+    write_record(out, protocol, record)
     return todo, reused
 
 
@@ -401,9 +454,10 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
     for result in failures:
         echo(f"run {result['row']} seed {result['seed']} failed:\n{result['error']}")
     if len(failures) < len(results):
-        write_table(out)
-        write_plot(out)
-        write_diagnostics_plots(out)
+        found = scan(out)
+        write_table(out, found)
+        write_plot(out, found)
+        write_diagnostics_plots(out, found)
     echo(f"{len(results) - len(failures)} runs done, {len(failures)} failed; results in {out}")
     return results
 
@@ -411,6 +465,10 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
 def dry_run(protocol: Protocol, out: Path, workers: int | None, echo: Callable[[str], None] = print) -> None:
     """Print the runs still to do and an estimate of their training time from a short calibration."""
     check_protocol(protocol)
+    record = ours(out)
+    changed = differences(record_protocol(record), protocol) if record is not None else []
+    if changed:
+        echo(f"{out} is a folder of another protocol ({'; '.join(changed)}): reproduce refuses this call without --redo")
     todo = [
         (row, seed)
         for row in protocol.rows
