@@ -6,13 +6,16 @@ sb3-hopper zoo train --algo reinforce --env Hopper-v4 ...   (rl_zoo3's own loop,
 """
 
 import argparse
+import contextlib
 import dataclasses
 import importlib.util
 import os
+import signal
 import sys
 import tempfile
+import threading
 import traceback
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,13 +30,14 @@ from sb3_hopper.callbacks import EVAL_ENVS
 from sb3_hopper.callbacks.auc_eval import same_space
 from sb3_hopper.common.config import ConfigError
 from sb3_hopper.common.extras import require
+from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.configs import RunOptions, ZooEntry, check_algo, load_entry
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
 from sb3_hopper.experiments.ray_backend import reproduce_ray
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.experiments.reproduce import dry_run, reproduce
-from sb3_hopper.run import RunSpec, run
+from sb3_hopper.run import Interrupted, RunSpec, run
 from sb3_hopper.sac import BACKENDS
 from sb3_hopper.zoo import run_zoo
 
@@ -202,12 +206,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _new_run_dir(log_dir: Path, name: str) -> Path:
-    """A fresh folder name (made by the run): an earlier run of the same name is never overwritten."""
+    """
+    Claim a fresh run folder in ``log_dir`` (made if missing): ``NAME``, else ``NAME_2``, ``NAME_3``, ..., the first
+    that one ``os.mkdir`` makes. The mkdir is atomic, so two runs started together never share a folder; a folder
+    that exists, even empty, is never reused (it may be another run's fresh claim), so no earlier run is overwritten.
+    """
+    if log_dir.exists() and not log_dir.is_dir():  # mkdir would say only "File exists"
+        raise ConfigError(f"--log-dir {str(log_dir)!r} is not a folder: give a folder for the runs (made if missing)")
+    log_dir.mkdir(parents=True, exist_ok=True)
     run_dir, index = log_dir / name, 1
-    while run_dir.exists() and any(run_dir.iterdir()):
-        index += 1
-        run_dir = log_dir / f"{name}_{index}"
-    return run_dir
+    while True:
+        try:
+            os.mkdir(run_dir)
+            return run_dir
+        except FileExistsError:
+            index += 1
+            run_dir = log_dir / f"{name}_{index}"
 
 
 def _evaluate(model: Any, env: VecEnv, episodes: int, deterministic: bool = True) -> list[float]:
@@ -248,7 +262,14 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
     progress_bar = not args.no_progress_bar and all(importlib.util.find_spec(name) for name in ("tqdm", "rich"))
     log_formats = formats if args.verbose > 0 else formats[1:]
-    result = run(spec, run_dir, verbose=args.verbose, log_formats=log_formats, progress_bar=progress_bar)
+    try:
+        result = run(spec, run_dir, verbose=args.verbose, log_formats=log_formats, progress_bar=progress_bar)
+    except BaseException:
+        # Failed before writing anything (a bad argument found while building): no half-made run folder is left.
+        # rmdir removes only an empty folder: a run that wrote something keeps it all
+        with contextlib.suppress(OSError):
+            run_dir.rmdir()
+        raise
     return {**result, "run_dir": str(run_dir)}
 
 
@@ -378,14 +399,22 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
 USER_ERRORS = (ValueError, OSError, ImportError)
 
 
-def _traceback_file(args: argparse.Namespace) -> Path:
-    """Where a failure's traceback goes: the run folder of `train` when it exists, else a new temporary file."""
+def _traceback_file(args: argparse.Namespace, text: str) -> Path | None:
+    """
+    Write a failure's traceback ``text``: into the run folder of `train` when it exists, else (or when that fails, on a
+    full disk say) into a new temporary file; return where, None where neither could be written.
+    """
     run_dir = getattr(args, "run_dir", None)
     if run_dir is not None and Path(run_dir).is_dir():
-        return Path(run_dir) / "error.txt"
-    handle, name = tempfile.mkstemp(prefix="sb3-hopper-error-", suffix=".txt")
-    os.close(handle)
-    return Path(name)
+        with contextlib.suppress(OSError):
+            write_atomically(Path(run_dir) / "error.txt", lambda path: path.write_text(text))
+            return Path(run_dir) / "error.txt"
+    with contextlib.suppress(OSError):
+        handle, name = tempfile.mkstemp(prefix="sb3-hopper-error-", suffix=".txt")
+        with os.fdopen(handle, "w") as file:
+            file.write(text)
+        return Path(name)
+    return None
 
 
 def _saved(args: argparse.Namespace) -> str:
@@ -395,31 +424,93 @@ def _saved(args: argparse.Namespace) -> str:
     return f"; the model trained so far is in {model}" if model is not None and model.is_file() else ""
 
 
+def _notes(error: BaseException) -> str:
+    """The notes of ``error`` (a save that failed after it, say), for the message."""
+    return "".join(f"; {note}" for note in getattr(error, "__notes__", ()))
+
+
+def _tell(line: str) -> None:
+    """Print ``line`` on stderr, unless the terminal is gone (a write after SIGHUP fails): a hang-up is no traceback."""
+    try:
+        print(line, file=sys.stderr)
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except OSError:
+        # What is still buffered would fail again when Python exits, which then exits 120: send it nowhere instead
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError, ValueError):
+                os.dup2(os.open(os.devnull, os.O_WRONLY), stream.fileno())
+
+
+# Signals that stop a command as Ctrl-C does, the exit status 128 + their number: Ctrl-C, `kill`'s default (and a
+# batch system's or a container's stop), a closed terminal
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+@contextlib.contextmanager
+def _stop_signals_interrupt() -> Iterator[None]:
+    """
+    While a command runs, SIGTERM and SIGHUP raise :class:`~sb3_hopper.run.Interrupted`, as Ctrl-C (SIGINT) raises a
+    KeyboardInterrupt: a run saves the model trained so far and marks its folder. A signal ignored when the command
+    starts (``nohup``) stays ignored. Once one of them has come, SIGTERM and SIGHUP are ignored, so that a second
+    ``kill`` does not cut the save short (a second Ctrl-C still does). The handlers of before are put back after; off
+    the main thread (the only one Python runs signal handlers in) nothing changes.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    stopping = False
+
+    def interrupt(signum: int, frame: Any) -> None:
+        # Ignored here, not by SIG_IGN: a signal that comes with the first would be reported "ignored due to race
+        # condition" on stderr
+        nonlocal stopping
+        if stopping and signum != signal.SIGINT:
+            return
+        stopping = True
+        raise Interrupted(signum)
+
+    # None: a handler not installed from Python, left alone
+    previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
+    replaced = {signum: handler for signum, handler in previous.items() if handler not in (signal.SIG_IGN, None)}
+    for signum in replaced:
+        signal.signal(signum, interrupt)
+    try:
+        yield
+    finally:
+        for signum, handler in replaced.items():
+            signal.signal(signum, handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """
     The console script: parse ``argv`` (default: the command line), run the subcommand, return the exit status:
     0 done; 1 a failure during training (one line, the traceback in a file, or shown with ``--debug``) or failed
-    runs of ``reproduce``; 2 a user's mistake (one line naming it); 130 Ctrl-C.
+    runs of ``reproduce``; 2 a user's mistake (one line naming it); 128 + the signal's number on Ctrl-C (130), SIGTERM
+    (143) or SIGHUP (129), each of which `train` answers by saving the model trained so far.
     """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return _run_command(args)
-    except KeyboardInterrupt:
-        print(f"sb3-hopper {args.command}: interrupted{_saved(args)}", file=sys.stderr)
-        return 130
+        with _stop_signals_interrupt():
+            return _run_command(args)
+    except KeyboardInterrupt as interrupt:
+        signum = getattr(interrupt, "signum", signal.SIGINT)
+        by = "" if signum == signal.SIGINT else f" by {signal.Signals(signum).name}"
+        _tell(f"sb3-hopper {args.command}: interrupted{by}{_saved(args)}{_notes(interrupt)}")
+        return 128 + signum
     except USER_ERRORS as error:
         if args.debug:
             raise
-        print(f"sb3-hopper {args.command}: error: {error}", file=sys.stderr)
+        _tell(f"sb3-hopper {args.command}: error: {error}{_notes(error)}")
         return 2
     except Exception as error:
         if args.debug:
             raise
-        path = _traceback_file(args)
-        path.write_text(traceback.format_exc())
-        print(f"sb3-hopper {args.command}: {type(error).__name__}: {error}{_saved(args)} (full traceback: {path})",
-              file=sys.stderr)  # fmt: skip
+        path = _traceback_file(args, traceback.format_exc())
+        where = f"full traceback: {path}" if path is not None else "the traceback could not be written"
+        _tell(f"sb3-hopper {args.command}: {type(error).__name__}: {error}{_saved(args)}{_notes(error)} ({where})")
         return 1
 
 

@@ -6,7 +6,8 @@
 | file | what |
 |---|---|
 | ``config.yml`` | the algorithm, env, seed, budget, config file, the entry's keys as used, the run options |
-| ``model.zip`` (``vecnormalize.pkl``) | the final model (also written on Ctrl-C or an error during training) |
+| ``model.zip`` (``vecnormalize.pkl``) | the final model (also written on Ctrl-C, SIGTERM, SIGHUP or an error in training) |
+| ``interrupted.json`` | only in a run stopped by Ctrl-C, SIGTERM or SIGHUP: the signal, the timesteps trained, the time |
 | ``best_model.zip`` (``best_model_vecnormalize.pkl``), ``evaluations.npz`` / ``.csv`` | ``AUCEvalCallback`` |
 | ``diagnostics.csv`` | ``PolicyDiagnosticsCallback``, where ``diagnostics_freq`` asks for it (on-policy algorithms) |
 | ``result.json`` | the run's numbers (:data:`RESULT_KEYS`) |
@@ -15,11 +16,13 @@ Evaluation envs: the periodic ones from ``seed + 10_000`` on, the final ones fro
 ``eval_envs`` of them at once (one an episode at most).
 """
 
+import contextlib
 import importlib.metadata
 import json
 import os
+import signal
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,6 +42,7 @@ from sb3_hopper import registry
 from sb3_hopper.callbacks.auc_eval import EVAL_ENVS, AUCEvalCallback
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_parameters
+from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
 from sb3_hopper.registry import SB3_BASELINE, Algo
@@ -244,10 +248,63 @@ def _config_record(spec: RunSpec, entry: ZooEntry | None, model: BaseAlgorithm, 
 
 
 def save_model(model: BaseAlgorithm, env: VecEnv, folder: Path) -> None:
-    """``model.zip``, and ``vecnormalize.pkl`` when training normalizes."""
-    model.save(folder / "model.zip")
+    """
+    ``model.zip``, and ``vecnormalize.pkl`` when training normalizes, each written whole or not at all
+    (:func:`~sb3_hopper.common.files.write_atomically`).
+
+    :raises OSError: a file could not be written (its message names it); the file of before, if any, is kept
+    """
+    write_atomically(folder / "model.zip", model.save)
     if isinstance(env, VecNormalize):
-        env.save(str(folder / "vecnormalize.pkl"))
+        write_atomically(folder / "vecnormalize.pkl", lambda path: env.save(str(path)))
+
+
+class Interrupted(KeyboardInterrupt):
+    """
+    A signal that stops a run as Ctrl-C does (``sb3-hopper`` raises it on SIGTERM and SIGHUP): the model trained so
+    far is saved and the run folder marked (``interrupted.json``).
+
+    :param signum: the signal's number
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+    def __reduce__(self) -> tuple[Any, ...]:  # pickled (to another process) by its number, not its args
+        return type(self), (self.signum,)
+
+
+def _note(error: BaseException, note: str) -> None:
+    """Add ``note`` to ``error``'s ``__notes__`` (``BaseException.add_note`` of Python 3.11, by hand for 3.10)."""
+    error.__notes__ = [*getattr(error, "__notes__", ()), note]
+
+
+def _keep_what_was_trained(model: BaseAlgorithm, env: VecEnv, folder: Path, error: BaseException) -> None:
+    """Save the model after ``error`` stopped its training; a save that fails is a note of ``error``, which goes on."""
+    try:
+        save_model(model, env, folder)
+    except Exception as failure:  # a full disk, say: the reason training stopped is still the news
+        _note(error, f"the model trained so far could not be saved: {failure}")
+
+
+@contextlib.contextmanager
+def _marked_if_interrupted(folder: Path, model: BaseAlgorithm) -> Iterator[None]:
+    """On Ctrl-C or a stop signal (:class:`Interrupted`), write ``folder/interrupted.json``: the signal, the timesteps
+    trained and the time; the interrupt goes on."""
+    try:
+        yield
+    except KeyboardInterrupt as interrupt:
+        record = {
+            "signal": signal.Signals(getattr(interrupt, "signum", signal.SIGINT)).name,
+            "timesteps": int(model.num_timesteps),
+            "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }
+        try:
+            write_atomically(folder / "interrupted.json", lambda path: path.write_text(json.dumps(record) + "\n"))
+        except OSError as failure:
+            _note(interrupt, f"the run folder could not be marked interrupted: {failure}")
+        raise
 
 
 def run(
@@ -263,11 +320,16 @@ def run(
     as ``result.json``.
 
     The final evaluation scores the best weights of the periodic evaluations (``weights="best"``), or the final
-    weights where there was none, on ``final_episodes`` episodes of fresh envs. On Ctrl-C or an error during
-    training the model is saved to ``model.zip`` and the exception goes on.
+    weights where there was none, on ``final_episodes`` episodes of fresh envs. On Ctrl-C, a stop signal
+    (:class:`Interrupted`) or an error during training the model is saved to ``model.zip`` and the exception goes on
+    (a save that fails is a note of it); on Ctrl-C or a stop signal, in training or in the final evaluation, the
+    folder is marked ``interrupted.json``. ``config.yml``, the models, ``interrupted.json`` and ``result.json`` are
+    written whole or not at all: a write that fails (a full disk) raises an OSError naming the file and keeps the file
+    of before.
 
     :param spec: what to train and how to measure it
-    :param folder: the run folder (made here, after the model is built: a bad argument leaves none behind)
+    :param folder: the run folder (made here if it is not there, after the model is built: a bad argument leaves none
+        behind)
     :param callbacks: more callbacks for ``learn()`` (the entry's own ``callback`` list comes first)
     :param verbose: SB3 verbosity of the model and the evaluation callback
     :param log_formats: formats of the SB3 logger writing into ``folder`` (e.g. ``("stdout", "csv")``; none: SB3's default)
@@ -290,75 +352,77 @@ def run(
             f"updates, and {type(model).__name__} is not an OnPolicyAlgorithm (give 0)"
         )
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "config.yml").write_text(yaml.safe_dump(_config_record(spec, entry, model, timesteps), sort_keys=False))
-    if log_formats:
-        model.set_logger(configure(str(folder), list(log_formats)))
+    config = yaml.safe_dump(_config_record(spec, entry, model, timesteps), sort_keys=False)
+    write_atomically(folder / "config.yml", lambda path: path.write_text(config))
+    with _marked_if_interrupted(folder, model):
+        if log_formats:
+            model.set_logger(configure(str(folder), list(log_formats)))
 
-    all_callbacks: list[BaseCallback] = entry.make_callbacks() if entry is not None else []
-    evaluation = None
-    if spec.eval_freq > 0:
-        evaluation = AUCEvalCallback(
-            make_eval_env(spec, entry, spec.seed + 10_000, spec.eval_episodes),
-            eval_freq=spec.eval_freq,
-            n_eval_episodes=spec.eval_episodes,
-            eval_at_start=spec.eval_at_start,
-            log_path=str(folder),
-            best_model_save_path=str(folder),
-            verbose=verbose,
-        )
-        all_callbacks.append(evaluation)
-    if spec.diagnostics_freq:
-        all_callbacks.append(PolicyDiagnosticsCallback(spec.diagnostics_freq, log_path=str(folder)))
-    all_callbacks += callbacks
-    start = time.perf_counter()
-    try:
-        model.learn(
-            timesteps,
-            callback=CallbackList(all_callbacks),
-            log_interval=spec.log_interval or spec.record.log_interval,
-            progress_bar=progress_bar,
-        )
-    except BaseException:  # Ctrl-C, or an error such as a NaN loss: keep what was trained
+        all_callbacks: list[BaseCallback] = entry.make_callbacks() if entry is not None else []
+        evaluation = None
+        if spec.eval_freq > 0:
+            evaluation = AUCEvalCallback(
+                make_eval_env(spec, entry, spec.seed + 10_000, spec.eval_episodes),
+                eval_freq=spec.eval_freq,
+                n_eval_episodes=spec.eval_episodes,
+                eval_at_start=spec.eval_at_start,
+                log_path=str(folder),
+                best_model_save_path=str(folder),
+                verbose=verbose,
+            )
+            all_callbacks.append(evaluation)
+        if spec.diagnostics_freq:
+            all_callbacks.append(PolicyDiagnosticsCallback(spec.diagnostics_freq, log_path=str(folder)))
+        all_callbacks += callbacks
+        start = time.perf_counter()
+        try:
+            model.learn(
+                timesteps,
+                callback=CallbackList(all_callbacks),
+                log_interval=spec.log_interval or spec.record.log_interval,
+                progress_bar=progress_bar,
+            )
+        except BaseException as error:  # Ctrl-C, a stop signal, or an error such as a NaN loss: keep what was trained
+            _keep_what_was_trained(model, env, folder, error)
+            raise
+        train_seconds = time.perf_counter() - start
         save_model(model, env, folder)
-        raise
-    train_seconds = time.perf_counter() - start
-    save_model(model, env, folder)
 
-    # The best weights (or the final ones), evaluated on fresh envs of a third seed
-    final_env = make_eval_env(spec, entry, spec.seed + 20_000, spec.final_episodes)
-    scored, weights = model, "final"
-    if (folder / "best_model.zip").is_file():
-        scored, weights = type(model).load(folder / "best_model.zip", device=spec.options.device), "best"
-        if evaluation is not None:
-            evaluation.check_best(scored, str(folder / "best_model.zip"))
-    statistics = folder / ("best_model_vecnormalize.pkl" if weights == "best" else "vecnormalize.pkl")
-    if isinstance(final_env, VecNormalize) and statistics.is_file():
-        final_env = VecNormalize.load(str(statistics), final_env.venv)
-        final_env.training, final_env.norm_reward = False, False
-    returns, _ = evaluate_policy(scored, final_env, n_eval_episodes=spec.final_episodes, return_episode_rewards=True)
-    evaluated = evaluation is not None and bool(evaluation.timesteps)  # none when the budget ended before the first
-    auc, auc_normalized = evaluation.auc if evaluated else (None, None)  # type: ignore[union-attr]
-    result = {
-        "row": spec.record.name,
-        "env": spec.env_id,
-        "seed": spec.seed,
-        "timesteps": int(model.num_timesteps),
-        "updates": int(getattr(model, "_n_updates", 0)),
-        "train_seconds": round(train_seconds, 1),
-        "eval_seconds": round(evaluation.eval_seconds, 1) if evaluation is not None else 0.0,  # part of train_seconds
-        "fps": round(model.num_timesteps / train_seconds),
-        "weights": weights,
-        "performance": float(np.mean(returns)),
-        "performance_std": float(np.std(returns)),
-        "final_episodes": spec.final_episodes,
-        "eval_envs": spec.eval_envs,
-        "best_eval_mean": float(evaluation.best_mean_reward) if evaluated else None,  # type: ignore[union-attr]
-        "auc": auc,
-        "auc_normalized": auc_normalized,
-        "evaluations": len(evaluation.timesteps) if evaluated else 0,  # type: ignore[union-attr]
-        "versions": versions(spec.record),
-        "threads": threads(spec.record),
-        "spec": spec_record(spec),
-    }
-    (folder / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+        # The best weights (or the final ones), evaluated on fresh envs of a third seed
+        final_env = make_eval_env(spec, entry, spec.seed + 20_000, spec.final_episodes)
+        scored, weights = model, "final"
+        if (folder / "best_model.zip").is_file():
+            scored, weights = type(model).load(folder / "best_model.zip", device=spec.options.device), "best"
+            if evaluation is not None:
+                evaluation.check_best(scored, str(folder / "best_model.zip"))
+        statistics = folder / ("best_model_vecnormalize.pkl" if weights == "best" else "vecnormalize.pkl")
+        if isinstance(final_env, VecNormalize) and statistics.is_file():
+            final_env = VecNormalize.load(str(statistics), final_env.venv)
+            final_env.training, final_env.norm_reward = False, False
+        returns, _ = evaluate_policy(scored, final_env, n_eval_episodes=spec.final_episodes, return_episode_rewards=True)
+        evaluated = evaluation is not None and bool(evaluation.timesteps)  # none when the budget ended before the first
+        auc, auc_normalized = evaluation.auc if evaluated else (None, None)  # type: ignore[union-attr]
+        result = {
+            "row": spec.record.name,
+            "env": spec.env_id,
+            "seed": spec.seed,
+            "timesteps": int(model.num_timesteps),
+            "updates": int(getattr(model, "_n_updates", 0)),
+            "train_seconds": round(train_seconds, 1),
+            "eval_seconds": round(evaluation.eval_seconds, 1) if evaluation is not None else 0.0,  # part of train_seconds
+            "fps": round(model.num_timesteps / train_seconds),
+            "weights": weights,
+            "performance": float(np.mean(returns)),
+            "performance_std": float(np.std(returns)),
+            "final_episodes": spec.final_episodes,
+            "eval_envs": spec.eval_envs,
+            "best_eval_mean": float(evaluation.best_mean_reward) if evaluated else None,  # type: ignore[union-attr]
+            "auc": auc,
+            "auc_normalized": auc_normalized,
+            "evaluations": len(evaluation.timesteps) if evaluated else 0,  # type: ignore[union-attr]
+            "versions": versions(spec.record),
+            "threads": threads(spec.record),
+            "spec": spec_record(spec),
+        }
+        write_atomically(folder / "result.json", lambda path: path.write_text(json.dumps(result, indent=2) + "\n"))
     return result

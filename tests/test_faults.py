@@ -1,22 +1,32 @@
 """Faults against `sb3-hopper reproduce`: a killed main process, a killed worker, Ctrl-C, a corrupt run, another
 protocol, a second reproduction. After each, every run a table counts is whole and the table says what ran.
-A results folder as a ledger: a call of another protocol, a copied or moved run, an edited record, typed garbage."""
+A results folder as a ledger: a call of another protocol, a copied or moved run, an edited record, typed garbage.
+Faults against `sb3-hopper train`: two runs of one name at once, SIGTERM and SIGHUP, a closed terminal, a full disk."""
 
+import errno
+import io
 import json
 import os
+import pty
 import re
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
 
+from sb3_hopper import OneStepActorCritic, Reinforce, cli
+from sb3_hopper.callbacks import AUCEvalCallback
 from sb3_hopper.cli import main
 from sb3_hopper.experiments.report import load_runs
+from sb3_hopper.run import save_model
 
 # Runs of a few seconds each, two at a time
 ARGS = ["--rows", "reinforce", "one_step_ac", "--seeds", "0", "1", "--timesteps", "1500", "--eval-freq", "500",
@@ -351,3 +361,184 @@ def test_reproduce_refuses_a_meaningless_call(tmp_path, capsys, argv, message):
     assert exit_code(["reproduce", *SMALL, *argv, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert re.search(message, err) and "Traceback" not in err and not (tmp_path / "out").exists()
+
+
+@pytest.fixture
+def cartpole_entry(tmp_path):
+    path = tmp_path / "cartpole.yml"
+    path.write_text("CartPole-v1:\n  n_timesteps: 200\n  policy: MlpPolicy\n  n_critic_updates: 2\n")
+    return path
+
+
+def train_argv(entry: Path, logs: Path, *extra: str) -> list[str]:
+    """`train` of a tiny REINFORCE run on CartPole (a few seconds)."""
+    return ["train", "reinforce", "--env", "CartPole-v1", "--config", str(entry), "--eval-freq", "0",
+            "--final-eval-episodes", "1", "--log-dir", str(logs), "--verbose", "0", "--no-progress-bar", *extra]  # fmt: skip
+
+
+def test_two_trains_of_one_name_started_together_get_a_folder_each(tmp_path, cartpole_entry, monkeypatch, capsys):
+    together = threading.Barrier(2)
+    claim = cli._new_run_dir
+
+    def at_once(log_dir: Path, name: str) -> Path:  # both look for a free folder at the same moment
+        together.wait(timeout=60)
+        return claim(log_dir, name)
+
+    monkeypatch.setattr(cli, "_new_run_dir", at_once)
+    logs = tmp_path / "logs"
+    codes: list[int] = []
+    trains = [threading.Thread(target=lambda: codes.append(main(train_argv(cartpole_entry, logs)))) for _ in range(2)]
+    for thread in trains:
+        thread.start()
+    for thread in trains:
+        thread.join(timeout=120)
+    assert codes == [0, 0]
+    runs = sorted(logs.iterdir())
+    assert [run.name for run in runs] == ["reinforce_CartPole-v1_seed0", "reinforce_CartPole-v1_seed0_2"]
+    out = capsys.readouterr().out
+    for run in runs:  # each a whole run of its own
+        assert {"config.yml", "model.zip", "progress.csv", "result.json"} <= {path.name for path in run.iterdir()}
+        assert Reinforce.load(run / "model.zip").num_timesteps == json.loads((run / "result.json").read_text())["timesteps"]
+        assert out.count(f"run saved in {run}\n") == 1
+
+
+def _signals_as_from_a_shell() -> None:
+    """Ctrl-C, SIGTERM and SIGHUP as a shell leaves them to a command it starts: the default action, not blocked."""
+    stops = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+    for signum in stops:
+        signal.signal(signum, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, stops)
+
+
+def start_train(entry: Path, logs: Path, **streams) -> subprocess.Popen:
+    """A long `train` (online one-step actor-critic: an update a step) in a process of its own."""
+    argv = ["one_step_ac", "--env", "CartPole-v1", "--config", str(entry), "--timesteps", "200000", "--eval-freq", "0",
+            "--log-dir", str(logs), "--verbose", "0", "--no-progress-bar", "-p", "online=true"]  # fmt: skip
+    return subprocess.Popen([sys.executable, "-m", "sb3_hopper.cli", "train", *argv], start_new_session=True,
+                            preexec_fn=_signals_as_from_a_shell, **streams)  # fmt: skip
+
+
+def training(run: Path) -> bool:
+    """Whether the run has trained some steps: a row in its progress.csv (every 100 steps)."""
+    path = run / "progress.csv"
+    return path.is_file() and len(path.read_text().splitlines()) >= 2
+
+
+def assert_saved_and_marked(run: Path, name: str) -> None:
+    model = OneStepActorCritic.load(run / "model.zip")
+    marked = json.loads((run / "interrupted.json").read_text())
+    assert marked["signal"] == name and marked["timesteps"] == model.num_timesteps >= 100 and model.online
+    assert not (run / "result.json").exists() and not list(run.glob(".*"))  # no temporary file left
+
+
+@pytest.mark.parametrize(("signum", "status"), [(signal.SIGTERM, 143), (signal.SIGHUP, 129)], ids=["SIGTERM", "SIGHUP"])
+def test_a_stop_signal_during_train_saves_the_model_and_marks_the_folder(signum, status, tmp_path, cartpole_entry):
+    run = tmp_path / "logs" / "one_step_ac_CartPole-v1_seed0"
+    process = start_train(cartpole_entry, tmp_path / "logs", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: training(run))
+    process.send_signal(signum)
+    _, err = process.communicate(timeout=60)
+    name = signal.Signals(signum).name
+    assert process.returncode == status, err
+    assert err.splitlines() == [f"sb3-hopper train: interrupted by {name}; the model trained so far is in {run / 'model.zip'}"]
+    assert_saved_and_marked(run, name)
+
+
+def test_a_hangup_of_a_closed_terminal_still_saves_the_model_and_exits_129(tmp_path, cartpole_entry):
+    # The terminal of the run (a pseudo-terminal) goes away: its writes fail from then on
+    master, terminal = pty.openpty()
+    run = tmp_path / "logs" / "one_step_ac_CartPole-v1_seed0"
+    process = start_train(cartpole_entry, tmp_path / "logs", stdin=terminal, stdout=terminal, stderr=terminal)
+    os.close(terminal)
+    reader = threading.Thread(target=lambda: _drain(master), daemon=True)  # as a terminal shows what the run writes
+    reader.start()
+    wait_for(lambda: training(run))
+    os.close(master)
+    process.send_signal(signal.SIGHUP)
+    assert process.wait(timeout=60) == 129
+    assert_saved_and_marked(run, "SIGHUP")
+
+
+def _drain(descriptor: int) -> None:
+    try:
+        while os.read(descriptor, 4096):
+            pass
+    except OSError:  # closed
+        pass
+
+
+class FullDisk(io.BufferedWriter):
+    """A file being written on a disk with ``room`` bytes left: a write past them writes what fits, then fails."""
+
+    def __init__(self, path: Path, room: int):
+        super().__init__(io.FileIO(path, "wb"))
+        self.room = room
+
+    def write(self, data) -> int:
+        if len(data) > self.room:
+            super().write(bytes(data[: self.room]))
+            self.room = 0
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        self.room -= len(data)
+        return super().write(data)
+
+
+def test_a_full_disk_while_saving_keeps_the_files_of_before_and_names_the_file(tmp_path, cartpole_entry, monkeypatch, capsys):
+    logs = tmp_path / "logs"
+    assert main(train_argv(cartpole_entry, logs, "--eval-freq", "100", "--eval-episodes", "1")) == 0
+    run = logs / "reinforce_CartPole-v1_seed0"
+    before = {name: (run / name).read_bytes() for name in ("model.zip", "best_model.zip")}
+    model = Reinforce.load(run / "model.zip", env=DummyVecEnv([lambda: gym.make("CartPole-v1")]))
+    evaluation = AUCEvalCallback(
+        DummyVecEnv([lambda: gym.make("CartPole-v1")]), eval_freq=1, n_eval_episodes=1, best_model_save_path=str(run),
+        verbose=0, warn=False,
+    )  # fmt: skip
+    open_file = Path.open
+
+    def on_a_full_disk(path, mode="r", *args, **kwargs):
+        return FullDisk(path, room=1000) if mode == "wb" else open_file(path, mode, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "open", on_a_full_disk)
+    saves = {
+        "model.zip": lambda: save_model(model, model.get_env(), run),
+        "best_model.zip": lambda: model.learn(100, callback=evaluation, reset_num_timesteps=False),
+    }
+    for name, save in saves.items():
+        with pytest.raises(OSError) as error:
+            save()
+        assert f"cannot write {run / name}: [Errno 28] No space left on device" in str(error.value)
+        assert (run / name).read_bytes() == before[name]
+    assert not list(run.glob(".*"))  # no temporary file left
+
+    # At the command line: one line naming the file, exit 2
+    capsys.readouterr()
+    assert main(train_argv(cartpole_entry, logs)) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        f"sb3-hopper train: error: cannot write {run}_2/model.zip: [Errno 28] No space left on device; the file of "
+        "before, if any, is kept"
+    ]
+    # Ctrl-C whose save fails: still an interrupt (exit 130), and the line says why there is no model
+    interrupted = ["-p", "callback=envs.InterruptAt", "--trust", "envs"]
+    assert main(train_argv(cartpole_entry, logs, *interrupted)) == 130
+    err = capsys.readouterr().err
+    assert err.startswith("sb3-hopper train: interrupted; the model trained so far could not be saved: cannot write")
+    assert f"{run}_3/model.zip: [Errno 28]" in err and json.loads((logs / f"{run.name}_3" / "interrupted.json").read_text())
+
+
+def test_sigterm_to_reproduce_stops_it_as_ctrl_c_does(tmp_path):
+    out = tmp_path / "results"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sb3_hopper.cli", "reproduce", "--out", str(out), *ARGS],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=_signals_as_from_a_shell,
+    )  # fmt: skip
+    wait_for(lambda: len(children(process.pid)) == 2)
+    workers = children(process.pid)
+    process.send_signal(signal.SIGTERM)  # to the main process only: it stops its workers
+    stdout, err = process.communicate(timeout=60)
+    assert process.returncode == 143
+    assert "the same command resumes the missing ones" in stdout
+    assert "sb3-hopper reproduce: interrupted by SIGTERM" in err and "Traceback" not in err
+    assert not any(Path(f"/proc/{pid}").exists() and "Z" not in Path(f"/proc/{pid}/stat").read_text().split()[2]
+                   for pid in workers)  # fmt: skip

@@ -3,6 +3,7 @@
 import csv
 import os
 import time
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -12,6 +13,8 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize, sync_envs_normalization
+
+from sb3_hopper.common.files import write_atomically
 
 # Evaluation envs stepped at once by sb3-hopper's runs (train, reproduce): one policy forward a step for all of
 # them; evaluate_policy gives each env its share of the episodes, so the returns are a sequential evaluation's.
@@ -229,11 +232,13 @@ class AUCEvalCallback(EvalCallback):
             if self.verbose >= 1:
                 print("New best mean reward!")
             if self.best_model_save_path is not None:
-                self.model.save(os.path.join(self.best_model_save_path, "best_model"))
+                # Each file whole or not at all: a full disk keeps the best model of before, not a truncated one
+                folder = Path(self.best_model_save_path)
+                write_atomically(folder / "best_model.zip", self.model.save)
                 self.best_probe = self._probe()
                 vec_normalize = self.model.get_vec_normalize_env()
                 if vec_normalize is not None:
-                    vec_normalize.save(os.path.join(self.best_model_save_path, "best_model_vecnormalize.pkl"))
+                    write_atomically(folder / "best_model_vecnormalize.pkl", lambda path: vec_normalize.save(str(path)))
             self.best_mean_reward = mean_reward
             if self.callback_on_new_best is not None:
                 continue_training = self.callback_on_new_best.on_step()

@@ -296,6 +296,11 @@ def _child(job: Job, connection: Any, counter: Any) -> None:
     """A worker process's body: one run, its result sent back (an exception is a failed run's result)."""
     global _STEPS
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    # SIGTERM (the parent stopping its workers, or PR_SET_PDEATHSIG) and SIGHUP end a worker at once: the parent's
+    # handlers (sb3-hopper's, which stop a command as Ctrl-C does) are not a worker's. One ignored (nohup) stays so
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(signum) is not signal.SIG_IGN:
+            signal.signal(signum, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the parent around the fork
     _die_with_parent()
     _STEPS = counter
