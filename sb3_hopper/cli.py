@@ -28,7 +28,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_hopper import registry
 from sb3_hopper.callbacks import EVAL_ENVS
 from sb3_hopper.callbacks.auc_eval import same_space
-from sb3_hopper.common.config import ConfigError
+from sb3_hopper.common.config import ConfigError, check_trusted
 from sb3_hopper.common.extras import require
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import VEC_ENVS
@@ -67,13 +67,17 @@ def _non_negative_int(text: str) -> int:
 
 
 def _scalar(text: str) -> Any:
-    """A command-line value: int, float (``1e-3`` too, which YAML reads as a string), else YAML."""
+    """A command-line value: int, float (``1e-3`` too, which YAML reads as a string), else YAML, else the text."""
     for convert in (int, float):
         try:
             return convert(text)
         except ValueError:
             pass
-    return yaml.safe_load(text)
+    try:
+        return yaml.safe_load(text)
+    except (yaml.YAMLError, ValueError, RecursionError):
+        # Not YAML (`dict(**{...})`, `@x`): the text, which the key's own check then names, not a traceback of argparse's
+        return text
 
 
 def _seed(text: str) -> int:
@@ -92,6 +96,13 @@ def _device(text: str) -> str:
             f"{text!r} is not a torch device: accepted are cpu, cuda, cuda:N, mps, auto"
         ) from None
     return text
+
+
+def _package(text: str) -> str:
+    try:
+        return check_trusted([text])[0]
+    except ConfigError as error:
+        raise argparse.ArgumentTypeError(str(error).removeprefix("--trust ")) from None  # argparse names --trust
 
 
 def _override(text: str) -> tuple[str, Any]:
@@ -122,7 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
         "-p", "--hyperparams", type=_override, nargs="+", action="extend", default=[], metavar="KEY=VALUE",
         help="override or add entry keys, e.g. -p learning_rate=1e-3 n_critic_updates=20",
     )  # fmt: skip
-    train.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N timesteps, 0: never (default: 10000)")
+    train.add_argument(
+        "--eval-freq", type=_non_negative_int, default=10_000, help="evaluate every N timesteps, 0: never (default: 10000)"
+    )
     train.add_argument("--eval-episodes", type=_positive_int, default=10, help="episodes per evaluation (default: 10)")
     train.add_argument("--final-eval-episodes", type=_positive_int, default=50, help="final evaluation (default: 50)")
     train.add_argument(
@@ -142,9 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--sac-backend", choices=tuple(BACKENDS), default="sb3", help="engine of the SAC entries (default: sb3)"
     )
     train.add_argument(
-        "--trust", nargs="+", default=[], metavar="PACKAGE",
-        help="packages whose classes the entry's env_wrapper / callback may name, besides SB3, sb3_contrib, rl_zoo3, "
-        "gymnasium and sb3_hopper",
+        "--trust", type=_package, nargs="+", default=[], metavar="PACKAGE",
+        help="packages whose modules the entry's env_wrapper / callback may import, besides the wrapper and callback "
+        "modules of gymnasium, SB3, sb3_contrib, rl_zoo3 and sb3_hopper (importing a module runs its code)",
     )  # fmt: skip
     train.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
     train.add_argument("--verbose", type=int, default=1, help="SB3 verbosity (default: 1)")
@@ -155,6 +168,10 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seeds", type=_seed, nargs="+", default=[0], help="evaluation env seeds (default: 0)")
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions instead of the deterministic policy")
     evaluate.add_argument("--device", type=_device, default="cpu", help="torch device (default: cpu)")
+    evaluate.add_argument(
+        "--trust", type=_package, nargs="+", default=[], metavar="PACKAGE",
+        help="as train's --trust: the packages the run's env_wrapper / callback need (never read from the run folder)",
+    )  # fmt: skip
 
     reproduce = commands.add_parser("reproduce", help="the report's protocol over rows x seeds: table and figure")
     reproduce.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
@@ -273,7 +290,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     return {**result, "run_dir": str(run_dir)}
 
 
-def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, RunOptions, Path]:
+def _load_run(path: Path, device: str, trusted: Sequence[str] = ()) -> tuple[Any, ZooEntry, RunOptions, Path]:
     model_path = path if path.suffix == ".zip" else path / "model.zip"
     run_dir = model_path.parent
     if not model_path.is_file():
@@ -288,7 +305,8 @@ def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, RunOptions, Path]
     except (yaml.YAMLError, TypeError, KeyError, AttributeError) as error:
         raise ConfigError(f"{str(config_file)!r} is not the config.yml of a run ({type(error).__name__}: {error})") from None
     options = RunOptions(vec_env=config.get("vec_env", "dummy"), engine=config.get("sac_backend", "sb3"), device=device)
-    entry = load_entry(algo, env_id, config_path, hyperparams, engine=options.engine)
+    # Trust comes from the command line only, never from the folder (a run's config.yml records what train trusted)
+    entry = load_entry(algo, env_id, config_path, hyperparams, trusted=trusted, engine=options.engine)
     cls = entry.algo_class(options)
     try:
         model = cls.load(model_path, device=device)
@@ -307,7 +325,7 @@ def _load_run(path: Path, device: str) -> tuple[Any, ZooEntry, RunOptions, Path]
 
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """``sb3-hopper evaluate``: mean and std of the return of a saved model, per seed and overall."""
-    model, entry, options, run_dir = _load_run(args.path, args.device)
+    model, entry, options, run_dir = _load_run(args.path, args.device, args.trust)
     per_seed = {}
     for seed in args.seeds:
         env: VecEnv

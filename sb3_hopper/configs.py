@@ -20,11 +20,15 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecNormalize
 
 from sb3_hopper import registry
+from sb3_hopper.common.checks import cut, shown
 from sb3_hopper.common.config import (
-    TRUSTED_PACKAGES,
     ConfigError,
     _check_value,
     _class_specs,
+    check_budget,
+    check_normalize,
+    check_size,
+    check_trusted,
     constructor_parameters,
     parse_kwargs,
     read_config,
@@ -152,6 +156,14 @@ class ZooEntry:
         return self.algo_class(options)(self.policy, env, **{"device": options.device, **self.hyperparams, **kwargs})
 
 
+def _parsed(value: Any, key: str, where: str) -> dict[str, Any]:
+    """:func:`~sb3_hopper.common.config.parse_kwargs`, its error naming the entry."""
+    try:
+        return parse_kwargs(value, key)
+    except ConfigError as error:
+        raise ConfigError(f"{where}: {error}") from None
+
+
 def load_entry(
     algo: str,
     env_id: str,
@@ -167,34 +179,41 @@ def load_entry(
     :param env_id: Gymnasium env id, the entry's key
     :param config: a YAML file in zoo format (default: the packaged file of ``algo``)
     :param overrides: keys that replace or add to the entry (``-p key=value`` on the command line)
-    :param trusted: packages whose classes ``env_wrapper`` and ``callback`` may name, besides ``TRUSTED_PACKAGES``
+    :param trusted: packages whose classes ``env_wrapper`` and ``callback`` may name (a package and every module
+        under it), besides the modules of ``TRUSTED_MODULES``
     :param engine: the SAC engine whose class checks the hyperparameters of a SAC entry (``"sbx"``: ``ReportSBXSAC``,
         which takes SBX's arguments such as ``weight_init``); other entries ignore it
     :return: the checked entry
     :raises ConfigError: no entry for ``env_id`` (the error lists the entries), an unknown
-        hyperparameter, a string where a number belongs, a malformed ``policy_kwargs``...
+        hyperparameter, a string where a number belongs, a malformed ``policy_kwargs``, a budget that is not a
+        whole number >= 1, ``normalize`` arguments ``VecNormalize`` has no meaning for, an import path outside
+        ``TRUSTED_MODULES`` and ``trusted``...
     """
     cls = registry.on_engine(check_algo(algo).name, engine).algo_class
+    trusted = check_trusted(trusted)
     path = Path(config) if config is not None else config_path(algo)
     data = read_config(path)
-    if env_id not in data:
-        raise ConfigError(f"no entry for {env_id!r} in {str(path)!r}: available entries are {', '.join(map(str, data))}")
+    if not isinstance(env_id, str) or env_id not in data:
+        available = cut(", ".join(map(str, data)))
+        raise ConfigError(f"no entry for {shown(env_id)} in {shown(str(path))}: available entries are {available}")
+    where = f"{algo} entry {shown(env_id)} of {shown(str(path))}"
+    if not isinstance(data[env_id], (dict, type(None))):
+        raise ConfigError(f"{where} is {shown(data[env_id])}: expected a mapping of keys to values")
     raw = dict(data[env_id] or {})
     raw.update(overrides or {})
-    where = f"{algo} entry {env_id!r} of {str(path)!r}"
+    for key, value in raw.items():
+        if not isinstance(key, str):  # YAML's 1: or null: (difflib's suggestion would fail on it)
+            raise ConfigError(f"{where}: the key {shown(key)} is not a name: expected a hyperparameter such as gamma")
+        check_size(key, value, where)
 
     entry = dict(raw)
-    n_timesteps = entry.pop("n_timesteps", None)
-    if n_timesteps is None:
-        raise ConfigError(f"{where}: n_timesteps is missing")
-    try:
-        n_timesteps = int(float(n_timesteps))
-    except (TypeError, ValueError):
-        raise ConfigError(f"{where}: n_timesteps={n_timesteps!r} is not a number") from None
+    n_timesteps = check_budget(entry.pop("n_timesteps", None), where)
     n_envs = entry.pop("n_envs", 1)
-    if not isinstance(n_envs, int) or n_envs < 1:
-        raise ConfigError(f"{where}: n_envs={n_envs!r} is invalid: expected an integer >= 1")
+    if not isinstance(n_envs, int) or isinstance(n_envs, bool) or n_envs < 1:
+        raise ConfigError(f"{where}: n_envs={shown(n_envs)} is invalid: expected an integer >= 1")
     policy = entry.pop("policy", "MlpPolicy")
+    if not isinstance(policy, str):
+        raise ConfigError(f"{where}: policy={shown(policy)} is invalid: expected a policy name such as 'MlpPolicy'")
     normalize_value = entry.pop("normalize", False)
     normalize: dict[str, Any] | None
     if normalize_value is True:
@@ -202,14 +221,18 @@ def load_entry(
     elif normalize_value is False or normalize_value is None:
         normalize = None
     else:
-        normalize = parse_kwargs(normalize_value, "normalize")
+        normalize = check_normalize(_parsed(normalize_value, "normalize", where), where)
     frame_stack = entry.pop("frame_stack", None)
+    if frame_stack is not None and (not isinstance(frame_stack, int) or isinstance(frame_stack, bool) or frame_stack < 1):
+        raise ConfigError(f"{where}: frame_stack={shown(frame_stack)} is invalid: expected an integer >= 1 or null")
     env_kwargs = entry.pop("env_kwargs", None) or {}
     if not isinstance(env_kwargs, dict):
-        raise ConfigError(f"{where}: env_kwargs={env_kwargs!r} is malformed: expected a mapping")
-    trusted_packages = (*TRUSTED_PACKAGES, *trusted)
-    env_wrapper = _class_specs(entry.pop("env_wrapper", None), "env_wrapper", trusted_packages)
-    callback = _class_specs(entry.pop("callback", None), "callback", trusted_packages)
+        raise ConfigError(f"{where}: env_kwargs={shown(env_kwargs)} is malformed: expected a mapping")
+    for key in env_kwargs:
+        if not (isinstance(key, str) and key.isidentifier()):
+            raise ConfigError(f"{where}: env_kwargs has the key {shown(key)}: expected keyword names")
+    env_wrapper = _class_specs(entry.pop("env_wrapper", None), "env_wrapper", trusted)
+    callback = _class_specs(entry.pop("callback", None), "callback", trusted)
 
     parameters = constructor_parameters(cls)
     hyperparams: dict[str, Any] = {}
@@ -217,9 +240,9 @@ def load_entry(
         if key not in parameters:
             close = difflib.get_close_matches(key, parameters, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ConfigError(f"{where}: unknown hyperparameter {key!r} for {cls.__name__}{hint}")
+            raise ConfigError(f"{where}: unknown hyperparameter {shown(key)} for {cls.__name__}{hint}")
         if key == "policy_kwargs":
-            hyperparams[key] = parse_kwargs(value)
+            hyperparams[key] = _parsed(value, key, where)
         else:
             hyperparams[key] = _check_value(key, value, parameters[key].default, where)
     return ZooEntry(

@@ -79,6 +79,43 @@ CLI_CASES = {
     "zero reproduce timesteps": (["reproduce", "--timesteps", "0"], r"--timesteps: expected an integer >= 1"),
     "ray retries": (["reproduce", "--backend", "ray", "--max-retries", "-1", "--rows", "reinforce", "--seeds", "0"],
                     r"max_retries=-1 is invalid"),
+    # What SB3 (or VecNormalize, or the schedule) has no meaning for, named before anything is built
+    "negative eval freq": (["--eval-freq", "-5"], r"--eval-freq: expected an integer >= 0, got -5"),
+    "infinite budget": (["-p", "n_timesteps=inf"], r"n_timesteps=inf is invalid: expected a whole number of timesteps >= 1"),
+    "budget past float": (["-p", "n_timesteps=1e400"], r"n_timesteps=inf is invalid"),
+    "nan budget": (["-p", "n_timesteps=nan"], r"n_timesteps=nan is invalid"),
+    "negative budget": (["-p", "n_timesteps=-5"], r"n_timesteps=-5 is invalid"),
+    "fractional budget": (["-p", "n_timesteps=0.5"], r"n_timesteps=0.5 is invalid"),
+    "normalize clip zero": (["-p", "normalize=dict(clip_obs=0)"], r"normalize clip_obs=0 is invalid: expected a number"),
+    "normalize clip reward": (["-p", "normalize={clip_reward: -1}"], r"normalize clip_reward=-1 is invalid"),
+    "normalize gamma": (["-p", "normalize={gamma: 2}"], r"normalize gamma=2 is out of range: accepted values are in \(0, 1\]"),
+    "normalize epsilon": (["-p", "normalize=dict(epsilon=0.0)"], r"normalize epsilon=0.0 is invalid: expected a finite"),
+    "normalize flag": (["-p", "normalize=dict(norm_obs='yes')"], r"normalize norm_obs='yes' is invalid: expected true or"),
+    "normalize training": (["-p", "normalize=dict(training=False)"], r"normalize has an unknown key 'training'"),
+    "schedule of no number": (["-p", "learning_rate=lin_1e-3e"],
+                              r"learning_rate='lin_1e-3e' is a string where .*: '1e-3e' is not a finite number"),
+    "empty schedule": (["-p", "learning_rate=lin_"], r"learning_rate='lin_' is a string where .*: '' is not a finite number"),
+    "infinite schedule": (["-p", "learning_rate=lin_1e400"], r"'1e400' is not a finite number"),
+    "critic schedule": (["-p", "critic_learning_rate=lin_."], r"critic_learning_rate='lin_\.' .*'\.' is not a finite number"),
+    "boolean envs": (["-p", "n_envs=true"], r"n_envs=True is invalid: expected an integer >= 1"),
+    "frame stack": (["-p", "frame_stack=-1"], r"frame_stack=-1 is invalid: expected an integer >= 1 or null"),
+    "number as a keyword": (["-p", "policy_kwargs={1: 2}"], r"policy_kwargs: the key 1 is not a keyword name"),
+    "null as an env keyword": (["-p", "env_kwargs={null: 1}"], r"env_kwargs has the key None: expected keyword names"),
+    "policy not a name": (["-p", "policy=5"], r"policy=5 is invalid: expected a policy name"),
+    "abstract callback": (["-p", "callback=stable_baselines3.common.callbacks.BaseCallback"],
+                          r"callback: 'stable_baselines3.common.callbacks.BaseCallback' is abstract"),
+    "quoted class": (["-p", "policy_kwargs=dict(activation_fn='nn.ReLU')"],
+                     r"policy_kwargs: activation_fn='nn.ReLU' is a string: write the class unquoted"),
+    "not YAML": (["-p", "policy_kwargs=dict(**{'net_arch': [8]})"], r"policy_kwargs: the key None is not a keyword name"),
+    "trust nothing": (["--trust", ""], r"argument --trust: '' is not a package name"),
+    "trust a path": (["--trust", "../x"], r"argument --trust: '../x' is not a package name"),
+    "sac auto of no number": ([*TRAIN[:1], "sac_auto", *TRAIN[2:], "-p", "ent_coef=auto_abc"],
+                              r"ent_coef='auto_abc' is invalid: expected 'auto', 'auto_<initial value>'"),
+    "sac auto negative": ([*TRAIN[:1], "sac_auto", *TRAIN[2:], "-p", "ent_coef=auto_-1"], r"ent_coef='auto_-1' is invalid"),
+    "sac auto zero": ([*TRAIN[:1], "sac_auto", *TRAIN[2:], "-p", "ent_coef=auto_0"], r"ent_coef='auto_0' is invalid"),
+    "sac auto of a typo": ([*TRAIN[:1], "sac_auto", *TRAIN[2:], "-p", "ent_coef=automatic"],
+                           r"ent_coef='automatic' is invalid"),
+    "sac auto digit groups": ([*TRAIN[:1], "sac_auto", *TRAIN[2:], "-p", "ent_coef=auto_1_0"], r"ent_coef='auto_1_0' is in"),
 }  # fmt: skip
 
 
@@ -223,3 +260,326 @@ def test_the_result_json_of_a_run_is_whole(trained):
     result = json.loads((trained / "result.json").read_text())
     assert result["spec"]["algo"] == "reinforce" and result["spec"]["env_id"] == "Pendulum-v1"
     assert {"stable-baselines3", "torch", "gymnasium"} <= set(result["versions"])
+
+
+# A results folder is a ledger: what a config file may import, evaluate, or make meaningless is checked before use
+
+
+@pytest.mark.parametrize(("key", "path"), [
+    ("callback", "rl_zoo3.benchmark.Anything"),  # a script of a trusted package: importing it benchmarks
+    ("env_wrapper", "rl_zoo3.benchmark.Anything"),
+    ("callback", "gymnasium.wrappersx.Anything"),  # prefixes match whole module components
+    ("callback", "stable_baselines3.common.env_util.Anything"),
+    ("env_wrapper", "sb3_hopper.run.Anything"),
+])  # fmt: skip
+def test_a_config_imports_only_from_wrapper_and_callback_modules(key, path, tmp_path, capsys, monkeypatch):
+    import importlib
+
+    from sb3_hopper.configs import load_entry
+
+    # The wrapper and callback modules of gymnasium, SB3, rl_zoo3 and ours are accepted
+    text = (
+        "Pendulum-v1:\n  n_timesteps: 200\n  env_wrapper:\n    - gymnasium.wrappers.TimeLimit: {max_episode_steps: 50}\n"
+        "    - stable_baselines3.common.monitor.Monitor\n    - rl_zoo3.wrappers.ActionSmoothingWrapper\n"
+        "  callback: {stable_baselines3.common.callbacks.StopTrainingOnMaxEpisodes: {max_episodes: 3}}\n"
+    )
+    entry = load_entry("reinforce", "Pendulum-v1", config(tmp_path, text))
+    # (rl_zoo3, once imported, puts its PatchedTimeLimit in gymnasium.wrappers)
+    assert [cls.__name__.removeprefix("Patched") for cls, _ in entry.env_wrapper] == ["TimeLimit", "Monitor",
+                                                                                       "ActionSmoothingWrapper"]  # fmt: skip
+    assert [type(callback).__name__ for callback in entry.make_callbacks()] == ["StopTrainingOnMaxEpisodes"]
+    # Any other module is refused before it is imported
+    imported = []
+
+    def spy(name, *args, **kwargs):
+        imported.append(name)
+        raise ImportError(f"the spy refuses {name}")
+
+    monkeypatch.setattr(importlib, "import_module", spy)
+    assert exit_code([*TRAIN, "-p", f"{key}={path}", "--log-dir", str(tmp_path / "logs")]) == 2
+    err = capsys.readouterr().err
+    assert imported == [], imported  # refused before its module is imported
+    assert len(err.strip().splitlines()) == 1, err
+    package = path.split(".")[0]
+    assert f"{key}: {path!r} is not from a trusted package or module: accepted are the classes of gymnasium.wrappers," in err
+    assert "rl_zoo3.callbacks, rl_zoo3.wrappers, sb3_hopper.callbacks" in err and f"--trust {package}" in err, err
+    # A package the user trusts is trusted whole: its module is imported (here, by the spy, which refuses it)
+    assert exit_code([*TRAIN, "-p", f"{key}={path}", "--trust", package, "--log-dir", str(tmp_path / "logs")]) == 2
+    assert imported == [path.rpartition(".")[0]] and f"cannot import {path!r} (the spy refuses" in capsys.readouterr().err
+
+
+def test_evaluate_takes_trust_for_a_run_trained_with_it(tmp_path, capsys, monkeypatch):
+    (tmp_path / "sb3_hopper_test_same.py").write_text("import gymnasium as gym\n\nclass Same(gym.Wrapper):\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    path = config(tmp_path, "Pendulum-v1:\n  n_timesteps: 200\n  env_wrapper: sb3_hopper_test_same.Same\n")
+    argv = ["train", "reinforce", "--env", "Pendulum-v1", "--config", path, "--trust", "sb3_hopper_test_same",
+            "--eval-freq", "0", "--verbose", "0", "--final-eval-episodes", "1",
+            "--log-dir", str(tmp_path / "logs")]  # fmt: skip
+    assert exit_code(argv) == 0
+    run = tmp_path / "logs" / "reinforce_Pendulum-v1_seed0"
+    capsys.readouterr()
+    # Trust is never read from the folder: without --trust, one line naming it
+    assert exit_code(["evaluate", str(run), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--trust sb3_hopper_test_same" in err and "Traceback" not in err, err
+    assert exit_code(["evaluate", str(run), "--episodes", "1", "--trust", "sb3_hopper_test_same"]) == 0
+    assert "reinforce on Pendulum-v1" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("Pendulum-v1: [1, 2]\n", r"entry 'Pendulum-v1' of .* is \[1, 2\]: expected a mapping"),
+    ("Pendulum-v1: just words\n", r"is 'just words': expected a mapping"),
+    ("Pendulum-v1:\n  n_timesteps: 200\n  1: 2\n", r"the key 1 is not a name"),
+    ("Pendulum-v1:\n  n_timesteps: 200\n  null: 2\n", r"the key None is not a name"),
+    ("Pendulum-v1:\n  n_timesteps: .inf\n", r"n_timesteps=inf is invalid: expected a whole number of timesteps >= 1"),
+    ("Pendulum-v1:\n  n_timesteps: !!float 1e400\n", r"n_timesteps=inf is invalid"),
+    ("Pendulum-v1:\n  n_timesteps: 1e400\n", r"n_timesteps='1e400' is invalid"),  # a string to YAML, inf to float()
+    ("Pendulum-v1:\n  n_timesteps: .nan\n", r"n_timesteps=nan is invalid"),
+    ("Pendulum-v1:\n  n_timesteps: 0\n", r"n_timesteps=0 is invalid"),
+    ("Pendulum-v1:\n  n_timesteps: true\n", r"n_timesteps=True is not a number"),
+    (f"Pendulum-v1:\n  n_timesteps: {'9' * 400}\n", r"n_timesteps=9{10,}.* is invalid"),  # past float's range
+    (f"Pendulum-v1:\n  n_timesteps: {'9' * 5000}\n", r"is not valid YAML: ValueError: Exceeds the limit"),
+    ("Pendulum-v1:\n  n_timesteps: 200\n  x: " + "[" * 3000 + "]" * 3000 + "\n", r"is not valid YAML: RecursionError"),
+    ("Pendulum-v1:\n  n_timesteps: 200\n  normalize: {gamma: {a: {b: {c: {d: 1}}}}}\n",
+     r"normalize gamma=\{'a': \{'b': \{'c': \{\.\.\.\}\}\}\} is out of range"),
+    ("Pendulum-v1:\n  n_timesteps: 200\n  x: &a [*a]\n", r"'x' holds more than 100000 values"),  # a list inside itself
+], ids=["list entry", "string entry", "number key", "null key", "inf budget", "float past range", "string past range",
+        "nan budget", "zero budget", "boolean budget", "400 digits", "5000 digits", "3000 levels", "deep normalize",
+        "recursive value"])  # fmt: skip
+def test_a_config_entry_of_the_wrong_shape_is_a_sentence(text, message, tmp_path):
+    from sb3_hopper.common.config import ConfigError
+    from sb3_hopper.configs import load_entry
+
+    with pytest.raises(ConfigError, match=message) as error:
+        load_entry("reinforce", "Pendulum-v1", config(tmp_path, text))
+    assert len(str(error.value)) < 1000 and "\n" not in str(error.value)
+
+
+def test_a_config_file_too_large_or_not_text_is_a_sentence(tmp_path):
+    from sb3_hopper.common.config import ConfigError
+    from sb3_hopper.configs import load_entry
+
+    big = tmp_path / "big.yml"
+    big.write_text("Pendulum-v1:\n  n_timesteps: 200\n  x: '" + "a" * (1 << 20) + "'\n")
+    with pytest.raises(ConfigError, match=r"big.yml' has \d+ bytes: accepted are config files of up to 1048576"):
+        load_entry("reinforce", "Pendulum-v1", big)
+    binary = tmp_path / "binary.yml"
+    binary.write_bytes(b"\xff\xfe\x00\x01" * 10)
+    with pytest.raises(ConfigError, match=r"binary.yml' is not valid YAML"):
+        load_entry("reinforce", "Pendulum-v1", binary)
+    with pytest.raises(ConfigError, match=r"config file '/dev/null' is not a regular file"):
+        load_entry("reinforce", "Pendulum-v1", "/dev/null")
+    with pytest.raises(ConfigError, match=r"config file 'x+\.\.\.x+' does not exist"):  # too long a name: not OSError
+        load_entry("reinforce", "Pendulum-v1", "x" * 5000)
+
+
+@pytest.mark.parametrize("engine", ["sb3", "sbx"])
+def test_sac_takes_a_frozen_target_and_collecting_without_training_as_sb3_does(engine):
+    # SB3's SAC takes tau=0 (the target never moves) and gradient_steps=0 (no update), and its own tests use them
+    if engine == "sbx":
+        pytest.importorskip("sbx")
+    from sb3_hopper.sac import sac_class
+
+    cls = sac_class(engine)
+    small = dict(batch_size=32, buffer_size=1000, start_steps=50, learning_starts=50, train_freq=10,
+                 policy_kwargs=dict(net_arch=[16]), seed=0)  # fmt: skip
+    frozen = cls("MlpPolicy", "Pendulum-v1", tau=0, gradient_steps=1, **small)
+    if engine == "sb3":
+        target = [parameter.clone() for parameter in frozen.critic_target.parameters()]
+        critic = [parameter.clone() for parameter in frozen.critic.parameters()]
+    else:
+        target, critic = frozen.policy.qf_state.target_params, frozen.policy.qf_state.params
+    frozen.learn(100)
+    assert frozen._n_updates == 5
+    if engine == "sb3":
+        import torch as th
+
+        assert all(th.equal(a, b) for a, b in zip(target, frozen.critic_target.parameters(), strict=True))
+        assert not all(th.equal(a, b) for a, b in zip(critic, frozen.critic.parameters(), strict=True))
+    else:
+        import jax
+
+        def same(a, b):
+            leaves = zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True)
+            return all(bool((x == y).all()) for x, y in leaves)
+
+        assert same(target, frozen.policy.qf_state.target_params) and not same(critic, frozen.policy.qf_state.params)
+    collecting = cls("MlpPolicy", "Pendulum-v1", gradient_steps=0, **small).learn(100)
+    assert collecting._n_updates == 0 and collecting.replay_buffer.size() == 100
+
+
+# (algorithm, the conf file's text, the message): what rl_zoo3 would run or import, or our parser refuses
+RUNS_CODE = "__import__('os').system('touch PWNED')"
+ZOO_CASES = {
+    "code in policy_kwargs": ("ppo", f'  policy_kwargs: "dict(net_arch=[{RUNS_CODE}])"\n',
+                              r"ppo entry 'Pendulum-v1' of '.*conf.yml': policy_kwargs: .* is not allowed in"),
+    "code in normalize": ("ppo", f'  normalize: "{RUNS_CODE}"\n', r"normalize: .* is not allowed in"),
+    "code in monitor_kwargs": ("sac", f'  monitor_kwargs: "dict(info_keywords=({RUNS_CODE},))"\n',
+                               r"monitor_kwargs: .* is not allowed in"),
+    "code in replay_buffer_kwargs": ("sac", f'  replay_buffer_kwargs: "{RUNS_CODE}"\n', r"replay_buffer_kwargs: .* is not"),
+    "a builtin as replay buffer": ("sac", "  replay_buffer_class: exit\n",
+                                   r"replay_buffer_class='exit' is not a replay buffer class rl_zoo3 knows"),
+    "code in another entry": ("ppo", f'CartPole-v1:\n  policy_kwargs: "{RUNS_CODE}"\n',
+                              r"ppo entry 'CartPole-v1' of .*policy_kwargs: .* is not allowed"),
+    "a script as a wrapper": ("ppo", "  env_wrapper: rl_zoo3.benchmark.Anything\n",
+                              r"env_wrapper: 'rl_zoo3.benchmark.Anything' is not from a trusted package or module"),
+    "os as a callback": ("ppo", "  callback: {os.system: {command: 'touch PWNED'}}\n", r"callback: 'os.system' is not from"),
+    "a vec env wrapper": ("ppo", "  vec_env_wrapper: builtins.Anything\n", r"vec_env_wrapper: 'builtins.Anything' is not"),
+    "a dotted policy": ("ppo", "  policy: os.path.Policy\n", r"policy: 'os.path.Policy' is not from a trusted package"),
+    "a schedule of no number": ("ppo", "  learning_rate: lin_1e-3e\n", r"learning_rate='lin_1e-3e' .*is not a finite number"),
+    "an empty schedule": ("ppo", "  clip_range: lin_\n", r"clip_range='lin_' .*'' is not a finite number"),
+    "sac auto of no number": ("sac", "  ent_coef: auto_abc\n", r"ent_coef='auto_abc' is invalid: expected 'auto'"),
+    "an infinite budget": ("ppo", "  n_timesteps: .inf\n", r"n_timesteps=inf is invalid"),
+    "normalize out of range": ("ppo", "  normalize: {clip_obs: 0}\n", r"normalize clip_obs=0 is invalid"),
+    "an entry not a mapping": ("ppo", "CartPole-v1: [1]\n", r"ppo entry 'CartPole-v1' of .* is \[1\]: expected a mapping"),
+    "ours: an unknown key": ("reinforce", "  n_critic_update: 3\n", r"unknown hyperparameter 'n_critic_update'"),
+    "ours: a wrong budget": ("reinforce", "  n_timesteps: 0\n", r"reinforce entry 'Pendulum-v1' of .*n_timesteps=0 is inv"),
+    "a python conf file": ("ppo", None, r"--conf-file 'conf.py' is not a YAML file \(\.yml or \.yaml\): rl_zoo3 would run"),
+    "a module as conf file": ("ppo", None, r"--conf-file 'os' is not a YAML file"),
+}  # fmt: skip
+
+
+def zoo_config(tmp_path, text):
+    """A conf file of an entry for Pendulum-v1 with ``text`` added (a key given twice: YAML keeps the last)."""
+    path = tmp_path / "conf.yml"
+    path.write_text(f"Pendulum-v1:\n  n_timesteps: 200\n  policy: MlpPolicy\n{text}")
+    return path
+
+
+@pytest.mark.parametrize("case", ZOO_CASES)
+def test_zoo_train_refuses_a_config_that_rl_zoo3_would_run_or_our_parser_refuses(case, tmp_path, capsys, monkeypatch):
+    rl_zoo3_train = pytest.importorskip("rl_zoo3.train")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(rl_zoo3_train, "train", lambda: pytest.fail("rl_zoo3 was called"))
+    algo, text, message = ZOO_CASES[case]
+    if text is None:
+        conf = "conf.py" if "python" in case else "os"
+        (tmp_path / "conf.py").write_text(f"{RUNS_CODE}\nhyperparams = {{}}\n")
+    else:
+        conf = str(zoo_config(tmp_path, text))
+    assert exit_code(["zoo", "train", "--algo", algo, "--env", "Pendulum-v1", "--conf-file", conf, "-f", "logs"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("sb3-hopper zoo: error: ") and len(err.strip().splitlines()) == 1, err
+    assert re.search(message, err), err
+    assert not (tmp_path / "PWNED").exists() and not (tmp_path / "logs").exists()
+
+
+def test_zoo_takes_trust_and_passes_rl_zoo3_the_rest(tmp_path, capsys, monkeypatch):
+    rl_zoo3_train = pytest.importorskip("rl_zoo3.train")
+    import sys
+
+    called = []
+    monkeypatch.setattr(rl_zoo3_train, "train", lambda: called.append(list(sys.argv)))
+    (tmp_path / "sb3_hopper_test_same.py").write_text("import gymnasium as gym\n\nclass Same(gym.Wrapper):\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    conf = str(zoo_config(tmp_path, "  env_wrapper: sb3_hopper_test_same.Same\n"))
+    argv = ["zoo", "train", "--algo", "reinforce", "--env", "Pendulum-v1", "--conf-file", conf]
+    assert exit_code(argv) == 2 and called == []
+    err = capsys.readouterr().err
+    assert "env_wrapper: 'sb3_hopper_test_same.Same' is not from a trusted" in err and "--trust sb3_hopper_test_same" in err
+    assert exit_code([*argv, "--trust", "sb3_hopper_test_same", "-n", "100"]) == 0
+    assert called == [["rl_zoo3 train", *argv[2:], "-n", "100"]]  # ours taken out, the rest as given
+
+
+def test_zoo_schedules_and_auto_coefficients_name_their_key(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("rl_zoo3")
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    from sb3_hopper.common.config import ConfigError
+    from sb3_hopper.zoo import register
+
+    register()
+    cases = [
+        ({"learning_rate": "lin_1e-3e"}, r"learning_rate='lin_1e-3e' is a string where .*: '1e-3e' is not a finite number"),
+        ({"learning_rate": "lin_"}, r"learning_rate='lin_' .*'' is not a finite number"),
+        ({"learning_rate": "abc"}, r"learning_rate='abc' is a string where a number or a schedule 'lin_<value>' belongs"),
+        ({"critic_learning_rate": "lin_x"}, r"critic_learning_rate='lin_x' .*'x' is not a finite number"),
+        ({"clip_range": "lin_1_0"}, r"clip_range='lin_1_0'"),
+        ({"ent_coef": "auto_abc"}, r"ent_coef='auto_abc' is invalid: expected 'auto'"),
+        ({"ent_coef": "auto_-1"}, r"ent_coef='auto_-1' is invalid"),
+    ]
+    for hyperparams, message in cases:
+        with pytest.raises(ConfigError, match=message):
+            ExperimentManager._preprocess_schedules(hyperparams)
+    # A value of rl_zoo3's -params (which it evaluates: the user's own code) through rl_zoo3's loop
+    monkeypatch.chdir(tmp_path)
+    argv = ["zoo", "train", "--algo", "reinforce", "--env", "Pendulum-v1", "--conf-file", str(PENDULUM_CONFIG),
+            "-params", "learning_rate:'lin_1e-3e'", "-f", "logs", "--verbose", "0"]  # fmt: skip
+    assert exit_code(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("sb3-hopper zoo: error: the hyperparameters: learning_rate='lin_1e-3e'"), err
+
+
+def test_zoo_enjoy_refuses_a_run_folder_whose_files_would_run_code(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("rl_zoo3")
+    from collections import OrderedDict
+
+    import yaml
+    from torch import nn
+
+    from sb3_hopper.zoo import check_zoo_run
+
+    # What rl_zoo3 writes (OrderedDicts, tuples, a torch class of -params) is read
+    saved = tmp_path / "saved"
+    saved.mkdir()
+    written = OrderedDict([("n_timesteps", 200), ("policy_kwargs", {"activation_fn": nn.ReLU}), ("train_freq", (1, "step"))])
+    (saved / "config.yml").write_text(yaml.dump(written))
+    (saved / "args.yml").write_text(yaml.dump(OrderedDict([("env_kwargs", None), ("algo", "sac")])))
+    check_zoo_run(saved)
+
+    monkeypatch.chdir(tmp_path)
+    run = tmp_path / "logs" / "reinforce" / "Pendulum-v1_1"
+    (run / "Pendulum-v1").mkdir(parents=True)
+    (run / "Pendulum-v1.zip").write_bytes(b"")
+    plain = "!!python/object/apply:collections.OrderedDict\n- - - n_timesteps\n    - 200\n"
+    cases = [
+        ("config.yml", "!!python/object/apply:os.system ['touch PWNED']\n", r"config.yml' is not a file that rl_zoo3 writes"),
+        ("config.yml", f'{plain}  - - normalize\n    - "{RUNS_CODE}"\n', r"normalize: .* is not allowed in"),
+        ("config.yml", f"{plain}  - - env_wrapper\n    - rl_zoo3.benchmark.Anything\n", r"is not from a trusted package"),
+        ("args.yml", "env_kwargs: !!python/object/apply:os.system ['touch PWNED']\n", r"args.yml' is not a file that"),
+    ]
+    for name, text, message in cases:
+        for other in ("config.yml", "args.yml"):
+            (run / "Pendulum-v1" / other).write_text(text if other == name else "{}\n")
+        argv = ["zoo", "enjoy", "--algo", "reinforce", "--env", "Pendulum-v1", "-f", "logs", "--exp-id", "1", "--no-render"]
+        assert exit_code(argv) == 2, name
+        err = capsys.readouterr().err.strip().splitlines()[-1]
+        assert err.startswith("sb3-hopper zoo: error: ") and re.search(message, err), err
+        assert not (tmp_path / "PWNED").exists()
+
+
+BOMB = "".join(f"a{i}: &a{i} [{', '.join([f'*a{i - 1}' if i else 'lol'] * 9)}]\n" for i in range(9))
+BOMB_SCRIPT = """
+import json, resource, sys, time
+resource.setrlimit(resource.RLIMIT_AS, (6 << 30, 6 << 30))  # a regression fails on memory instead of taking the machine
+from sb3_hopper.cli import main
+times = {}
+for path in sys.argv[1:]:
+    start = time.perf_counter()
+    code = main(["train", "reinforce", "--env", "Pendulum-v1", "--config", path, "--eval-freq", "0", "--verbose", "0",
+                 "--log-dir", path + ".logs"])
+    times[path] = (code, time.perf_counter() - start)
+print(json.dumps(times))
+"""
+
+
+def test_a_yaml_alias_bomb_is_a_bounded_line_within_seconds(tmp_path):
+    # "Billion laughs": 9**9 strings in nine lines. Printing the value (or copying it) expands every alias: in a
+    # separate process, bounded in time and memory, so that a regression fails instead of taking the machine
+    import subprocess
+    import sys
+
+    places = {"unknown": "  junk: *a8\n", "policy_kwargs": "  policy_kwargs: *a8\n", "env_kwargs": "  env_kwargs: *a8\n",
+              "env_kwargs_key": "  env_kwargs: {g: *a8}\n", "n_timesteps": ""}  # fmt: skip
+    paths = []
+    for name, line in places.items():
+        budget = "*a8" if name == "n_timesteps" else "200"
+        paths.append(config(tmp_path, f"{BOMB}Pendulum-v1:\n  n_timesteps: {budget}\n{line}"))
+    done = subprocess.run([sys.executable, "-c", BOMB_SCRIPT, *paths], capture_output=True, text=True, timeout=60)
+    times = json.loads(done.stdout.strip().splitlines()[-1])
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == len(paths), done.stderr[-2000:]
+    for path, line in zip(paths, lines, strict=True):
+        code, seconds = times[path]
+        assert code == 2 and seconds < 2 and len(line) < 1000, (path, code, seconds, line[:300])
+        assert "holds more than 100000 values once its YAML aliases are expanded" in line, line[:300]

@@ -190,7 +190,8 @@ def test_moved_names_still_reachable_from_common_config():
     ("{os.system: {command: 'touch PWNED'}}", r"'os.system' is not from a trusted package"),
     ("builtins.eval", r"'builtins.eval' is not from a trusted package"),
     ("stable_baselines3.common.vec_env.DummyVecEnv", r"is not a stable_baselines3.common.callbacks.BaseCallback subclass"),
-    ("stable_baselines3.common.env_util.make_vec_env", r"is not a stable_baselines3.common.callbacks.BaseCallback subclass"),
+    # env_util is not a module of wrappers or callbacks: refused before it is imported
+    ("stable_baselines3.common.env_util.make_vec_env", r"is not from a trusted package or module"),
     ("{stable_baselines3.common.callbacks.CheckpointCallback: 5}", r"expected a mapping of keywords"),
     ("[3]", r"callback=3 is malformed"),
     ("NoDots", r"is not an import path"),
@@ -204,8 +205,9 @@ def test_a_config_names_only_trusted_classes_of_the_right_kind(value, message, t
 
 
 def test_a_wrapper_must_be_a_gymnasium_wrapper_and_trust_is_explicit(tmp_path):
-    path = write(tmp_path, "Hopper-v4:\n  n_timesteps: 100\n  env_wrapper: gymnasium.make\n")
-    with pytest.raises(ConfigError, match=r"'gymnasium.make' is not a gymnasium.core.Wrapper subclass"):
+    # A function of gymnasium.wrappers.utils (gymnasium.make itself is outside the wrapper modules: not even imported)
+    path = write(tmp_path, "Hopper-v4:\n  n_timesteps: 100\n  env_wrapper: gymnasium.wrappers.utils.create_zero_array\n")
+    with pytest.raises(ConfigError, match=r"'gymnasium.wrappers.utils.create_zero_array' is not a gymnasium.core.Wrapper"):
         load_entry("reinforce", "Hopper-v4", path)
     # A test module's callback: refused by default, accepted once its package is trusted
     path = write(tmp_path, "Hopper-v4:\n  n_timesteps: 100\n  callback: envs.InterruptAt\n")

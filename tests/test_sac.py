@@ -122,7 +122,7 @@ def test_the_presets_arguments_written_once_reach_sb3s_sac():
     ({"learning_rate": -1e-3}, r"learning_rate=-0.001 is invalid"),
     ({"batch_size": 0}, r"batch_size=0 is invalid: expected an integer >= 1"),
     ({"buffer_size": 2.5}, r"buffer_size=2.5 is invalid"),
-    ({"gradient_steps": 0}, r"gradient_steps=0 is invalid"),
+    ({"gradient_steps": -2}, r"gradient_steps=-2 is invalid"),  # 0 is SB3's "collect without training": accepted
 ])  # fmt: skip
 def test_bad_arguments_are_refused_before_any_env(kwargs, message):
     with pytest.raises(ValueError, match=message):

@@ -15,7 +15,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from torch.nn import functional as F
 
 from sb3_hopper.common.buffers import CRITIC_TARGETS, CriticTarget, PGRolloutBuffer
-from sb3_hopper.common.checks import check_count, check_range, check_schedule
+from sb3_hopper.common.checks import check_count, check_range, check_schedule, shown
 from sb3_hopper.common.policies import PGActorCriticPolicy
 
 SelfPolicyGradientAlgorithm = TypeVar("SelfPolicyGradientAlgorithm", bound="PolicyGradientAlgorithm")
@@ -129,11 +129,11 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
                 "or n_episodes (episode mode), not both"
             )
         if critic_target not in CRITIC_TARGETS:
-            raise ValueError(f"critic_target={critic_target!r} is invalid: accepted values are {CRITIC_TARGETS}")
+            raise ValueError(f"critic_target={shown(critic_target)} is invalid: accepted values are {CRITIC_TARGETS}")
         if not (isinstance(ent_coef, (int, float)) and math.isfinite(ent_coef)):
-            raise ValueError(f"ent_coef={ent_coef!r} is invalid: expected a finite number")
+            raise ValueError(f"ent_coef={shown(ent_coef)} is invalid: expected a finite number")
         if max_grad_norm is not None and not (isinstance(max_grad_norm, (int, float)) and max_grad_norm > 0):
-            raise ValueError(f"max_grad_norm={max_grad_norm!r} is invalid: expected a positive number or None")
+            raise ValueError(f"max_grad_norm={shown(max_grad_norm)} is invalid: expected a positive number or None")
 
         super().__init__(
             policy,

@@ -4,6 +4,7 @@ import torch as th
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_hopper.common.checks import shown
 from sb3_hopper.common.pg_algorithm import PolicyGradientAlgorithm
 from sb3_hopper.common.policies import PGActorCriticPolicy
 from sb3_hopper.one_step_ac.policies import MlpPolicy
@@ -77,7 +78,7 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
         _init_setup_model: bool = True,
     ):
         if not isinstance(online, bool):
-            raise ValueError(f"online={online!r} is invalid: expected True (update every step) or False (every episode)")
+            raise ValueError(f"online={shown(online)} is invalid: expected True (update every step) or False (every episode)")
         self.online = online
         super().__init__(
             policy,

@@ -11,7 +11,7 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
-from sb3_hopper.common.checks import check_count, check_range, check_schedule
+from sb3_hopper.common.checks import check_auto_coefficient, check_count, check_range, check_schedule, shown
 from sb3_hopper.common.extras import install_command
 from sb3_hopper.common.pg_algorithm import NonFiniteLossError
 
@@ -26,25 +26,28 @@ JAX_INSTALL = install_command("jax")
 
 
 def check_report_arguments(start_steps: Any, learning_starts: Any, ent_coef: Any, **arguments: Any) -> None:
-    """Raise a ValueError naming the argument when one of the preset's arguments is invalid (the on-policy classes'
-    checks: learning rate, gamma and tau in (0, 1], counts >= 1)."""
+    """Raise a ValueError naming the argument when one of the preset's arguments is invalid: what SB3's SAC takes and
+    means (the learning rate of the on-policy classes' checks, gamma in (0, 1], tau in [0, 1] (0: a frozen target),
+    counts >= 1, gradient_steps >= 0 (0: collect without training) or -1, ent_coef 'auto', 'auto_<initial value>' or a
+    positive float)."""
     check_schedule("learning_rate", arguments["learning_rate"])
     check_range("gamma", arguments["gamma"], 0.0, 1.0, low_open=True)
-    check_range("tau", arguments["tau"], 0.0, 1.0, low_open=True)
+    check_range("tau", arguments["tau"], 0.0, 1.0, low_open=False)
     for name in ("buffer_size", "batch_size"):
         check_count(name, arguments[name])
     gradient_steps = arguments["gradient_steps"]
+    # SB3 reads any negative count as -1; the preset takes -1 only, the one SB3 documents
     if not (isinstance(gradient_steps, (int, np.integer)) and not isinstance(gradient_steps, bool) and
-            (gradient_steps >= 1 or gradient_steps == -1)):  # fmt: skip
-        raise ValueError(f"gradient_steps={gradient_steps!r} is invalid: expected an integer >= 1, or -1 (as many as steps)")
+            (gradient_steps >= 0 or gradient_steps == -1)):  # fmt: skip
+        raise ValueError(
+            f"gradient_steps={shown(gradient_steps)} is invalid: expected an integer >= 0 (0: collect without training), "
+            "or -1 (as many as steps)"
+        )
     if not (isinstance(start_steps, (int, np.integer)) and not isinstance(start_steps, bool) and start_steps >= 0):
-        raise ValueError(f"start_steps={start_steps!r} is invalid: expected an integer >= 0")
+        raise ValueError(f"start_steps={shown(start_steps)} is invalid: expected an integer >= 0")
     if not (isinstance(learning_starts, (int, np.integer)) and learning_starts >= 0):
-        raise ValueError(f"learning_starts={learning_starts!r} is invalid: expected an integer >= 0")
-    if isinstance(ent_coef, str) and not ent_coef.startswith("auto"):
-        raise ValueError(f"ent_coef={ent_coef!r} is invalid: expected 'auto', 'auto_<initial value>' or a positive float")
-    if not isinstance(ent_coef, str) and not ent_coef > 0:
-        raise ValueError(f"ent_coef={ent_coef!r} is invalid: expected 'auto', 'auto_<initial value>' or a positive float")
+        raise ValueError(f"learning_starts={shown(learning_starts)} is invalid: expected an integer >= 0")
+    check_auto_coefficient("ent_coef", ent_coef)
 
 
 def saved_backend(path: Any) -> str | None:
@@ -133,7 +136,8 @@ class ReportPreset:
                 gamma=gamma,
                 train_freq=train_freq,
                 gradient_steps=gradient_steps,
-                ent_coef=ent_coef,
+                # A whole number as a float: SBX asserts a float (YAML's `ent_coef: 1` is an int), SB3 converts it
+                ent_coef=ent_coef if isinstance(ent_coef, str) else float(ent_coef),
                 target_entropy=target_entropy,
                 policy_kwargs=policy_kwargs,
                 _init_setup_model=_init_setup_model,
