@@ -149,7 +149,7 @@ def read_record(out: Path) -> dict[str, Any] | None:
     except (OSError, ValueError) as error:
         raise FolderError(f"{path} is unreadable ({type(error).__name__}: {error})") from None
     if not isinstance(record, dict) or record.get("format", FOLDER_FORMAT) != FOLDER_FORMAT or "env_id" not in record:
-        raise FolderError(f"{path} is not the record of an sb3-hopper results folder: give another --out")
+        raise FolderError(f"{path} is not the record of an sb3-hopper results folder (the protocol.json reproduce writes)")
     record_protocol(record, path)  # its fields are of the right types
     return record
 
