@@ -37,7 +37,7 @@ from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_r
 from sb3_hopper.experiments.ray_backend import reproduce_ray
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.experiments.reproduce import dry_run, reproduce
-from sb3_hopper.run import Interrupted, RunSpec, run
+from sb3_hopper.run import STOP_SIGNALS, Interrupted, RunSpec, run
 from sb3_hopper.sac import BACKENDS
 from sb3_hopper.zoo import run_zoo
 
@@ -398,6 +398,7 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
                 args.workers,
                 sac_gpus=args.sac_gpus,
                 max_retries=2 if args.max_retries is None else args.max_retries,
+                redo=args.redo,
             )
         except ImportError as error:
             print(error, file=sys.stderr)
@@ -458,11 +459,6 @@ def _tell(line: str) -> None:
         for stream in (sys.stdout, sys.stderr):
             with contextlib.suppress(OSError, ValueError):
                 os.dup2(os.open(os.devnull, os.O_WRONLY), stream.fileno())
-
-
-# Signals that stop a command as Ctrl-C does, the exit status 128 + their number: Ctrl-C, `kill`'s default (and a
-# batch system's or a container's stop), a closed terminal
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @contextlib.contextmanager

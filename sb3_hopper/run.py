@@ -259,6 +259,11 @@ def save_model(model: BaseAlgorithm, env: VecEnv, folder: Path) -> None:
         write_atomically(folder / "vecnormalize.pkl", lambda path: env.save(str(path)))
 
 
+# Signals that stop a command as Ctrl-C does, the exit status 128 + their number: Ctrl-C, `kill`'s default (and a
+# batch system's or a container's stop), a closed terminal
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
 class Interrupted(KeyboardInterrupt):
     """
     A signal that stops a run as Ctrl-C does (``sb3-hopper`` raises it on SIGTERM and SIGHUP): the model trained so

@@ -218,6 +218,8 @@ def test_a_call_of_another_budget_or_env_is_refused_before_training(results, cap
     assert "is a results folder of another protocol than this call's: timesteps 600 (this call: 1800)" in err
     assert exit_code(["reproduce", *SMALL, "--seeds", "2", "--env", "HalfCheetah-v4", "--out", str(results)]) == 2
     assert "env_id 'Hopper-v4' (this call: 'HalfCheetah-v4')" in capsys.readouterr().err
+    assert exit_code(["reproduce", *later, "--seeds", "2", "--dry-run", "--out", str(results)]) == 2  # as it would be
+    assert "timesteps 600 (this call: 1800)" in capsys.readouterr().err
     assert sorted(path.name for path in (results / "runs" / "reinforce").iterdir()) == before  # nothing trained
     # --redo makes it a folder of the new protocol: the runs of the old one move aside, even those not asked for
     assert exit_code(["reproduce", *later, "--seeds", "1", "--redo", "--out", str(results)]) == 0
@@ -238,6 +240,10 @@ def test_the_header_is_the_runs_and_an_edited_record_relabels_nothing(results, c
     (results / "protocol.json").write_text(json.dumps({**record, "timesteps": "many"}))
     code, _, err = table(results, capsys)
     assert code == 2 and "protocol.json: timesteps is 'many': expected an integer >= 1" in err
+    for entries in ("x", [1], {"reinforce": "x"}):
+        (results / "protocol.json").write_text(json.dumps({**record, "entries": entries}))
+        code, _, err = table(results, capsys)
+        assert code == 2 and "protocol.json: entries is" in err and "expected a mapping of rows" in err
     (results / "protocol.json").write_text(json.dumps(record))
     code, text, _ = table(results, capsys)
     assert code == 0 and "Protocol: 600 steps a run; evaluation of 1 deterministic" in text
@@ -265,6 +271,20 @@ def test_a_run_is_its_own_record_not_its_folder_name(results, capsys):
     code, text, _ = table(results, capsys)
     assert code == 0 and row_line(text).startswith("| REINFORCE without GAE | 1 |") and "one-step" not in text
     assert "`runs/one_step_ac/seed1`: its result.json is of reinforce seed 1, its folder of one_step_ac seed 1" in text
+
+
+def test_a_run_of_before_its_spec_is_checked_on_what_it_recorded_itself(results, capsys):
+    # A run whose result.json records no spec (made before it): its config.yml still says its budget
+    path = results / "runs" / "reinforce" / "seed1" / "result.json"
+    path.write_text(json.dumps({key: value for key, value in json.loads(path.read_text()).items() if key != "spec"}))
+    config = results / "runs" / "reinforce" / "seed1" / "config.yml"
+    config.write_text(config.read_text().replace("n_timesteps: 600", "n_timesteps: 900"))
+    capsys.readouterr()
+    assert exit_code(["reproduce", *SMALL, "--seeds", "0", "1", "--out", str(results)]) == 2  # not reused
+    assert "runs/reinforce/seed1 (timesteps: 900 -> 600)" in capsys.readouterr().err
+    code, text, _ = table(results, capsys)
+    assert code == 0 and row_line(text).startswith("| REINFORCE without GAE | 1 |")
+    assert "`runs/reinforce/seed1`: made under another protocol: timesteps 900 (the folder's: 600)" in text
 
 
 def test_a_row_never_averages_runs_of_another_protocol_or_entry(results, capsys):
@@ -301,6 +321,7 @@ GARBAGE = {
     "a curve with NaN": ("evaluations.npz", {"timesteps": np.arange(2), "results": np.array([[1.0], [np.nan]])},
                          "non-finite returns"),
     "config.yml a list": ("config.yml", "- 1\n- 2\n", "config.yml is not a run's record"),
+    "config.yml keys of two types": ("config.yml", "hyperparams:\n  1: 2\n  gamma: 0.99\n", "config.yml is not a run's"),
 }  # fmt: skip
 
 
@@ -410,12 +431,18 @@ def _signals_as_from_a_shell() -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, stops)
 
 
-def start_train(entry: Path, logs: Path, **streams) -> subprocess.Popen:
+def _as_under_nohup() -> None:
+    """As ``nohup`` starts a command: SIGHUP ignored."""
+    _signals_as_from_a_shell()
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+
+def start_train(entry: Path, logs: Path, preexec=_signals_as_from_a_shell, **streams) -> subprocess.Popen:
     """A long `train` (online one-step actor-critic: an update a step) in a process of its own."""
     argv = ["one_step_ac", "--env", "CartPole-v1", "--config", str(entry), "--timesteps", "200000", "--eval-freq", "0",
             "--log-dir", str(logs), "--verbose", "0", "--no-progress-bar", "-p", "online=true"]  # fmt: skip
     return subprocess.Popen([sys.executable, "-m", "sb3_hopper.cli", "train", *argv], start_new_session=True,
-                            preexec_fn=_signals_as_from_a_shell, **streams)  # fmt: skip
+                            preexec_fn=preexec, **streams)  # fmt: skip
 
 
 def training(run: Path) -> bool:
@@ -442,6 +469,24 @@ def test_a_stop_signal_during_train_saves_the_model_and_marks_the_folder(signum,
     assert process.returncode == status, err
     assert err.splitlines() == [f"sb3-hopper train: interrupted by {name}; the model trained so far is in {run / 'model.zip'}"]
     assert_saved_and_marked(run, name)
+
+
+def test_under_nohup_a_hangup_is_ignored_and_a_second_sigterm_does_not_cut_the_save_short(tmp_path, cartpole_entry):
+    run = tmp_path / "logs" / "one_step_ac_CartPole-v1_seed0"
+    process = start_train(cartpole_entry, tmp_path / "logs", preexec=_as_under_nohup, stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True)  # fmt: skip
+    wait_for(lambda: training(run))
+    process.send_signal(signal.SIGHUP)
+    time.sleep(1.0)
+    assert process.poll() is None  # still training
+    process.send_signal(signal.SIGTERM)
+    process.send_signal(signal.SIGTERM)  # a second kill while the first one's save may be running
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 143, err
+    assert err.splitlines() == [
+        f"sb3-hopper train: interrupted by SIGTERM; the model trained so far is in {run / 'model.zip'}"
+    ]
+    assert_saved_and_marked(run, "SIGTERM")
 
 
 def test_a_hangup_of_a_closed_terminal_still_saves_the_model_and_exits_129(tmp_path, cartpole_entry):

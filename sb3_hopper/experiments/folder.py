@@ -37,7 +37,9 @@ import numpy as np
 import yaml
 
 from sb3_hopper import registry
-from sb3_hopper.experiments.protocol import Protocol, run_spec
+from sb3_hopper.common.checks import shown
+from sb3_hopper.common.files import write_atomically
+from sb3_hopper.experiments.protocol import Protocol, result_row, run_spec
 from sb3_hopper.run import accepted_overrides, load_spec_entry
 
 # The marker of a results folder's record (protocol.json); a record without it is of before it (still ours)
@@ -46,9 +48,6 @@ FOLDER_VERSION = 2
 # The fields of a Protocol that make a folder what it is: every run in it was made under them. Rows and seeds grow
 # from call to call; the SAC engine names its own rows (NAME_sbx); the device and diagnostics do not change a result
 FOLDER_FIELDS = ("env_id", "timesteps", "eval_freq", "eval_episodes", "final_episodes", "eval_envs", "vec_env", "extra")
-# The files and folders a reproduction writes in a results folder
-OURS = ("protocol.json", "runs", "superseded", "table.md", "results.csv", "learning_curves.png", ".lock")
-
 # A finished run's folder under runs/ROW/: seedS, S written as an integer is (no sign, no leading zero)
 RUN_FOLDER = re.compile(r"seed(0|[1-9][0-9]*)")
 
@@ -95,12 +94,6 @@ class FolderError(ValueError):
     """A results folder that cannot be used as asked: not one of ours, an unreadable record, two runs of one identity."""
 
 
-def _shown(value: Any, limit: int = 80) -> str:
-    """``repr(value)``, cut to ``limit`` characters (a file's garbage can be long)."""
-    text = repr(value)
-    return text if len(text) <= limit else f"{text[: limit - 3]}..."
-
-
 def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
     """A finished run's result, or None and what is wrong with the folder (a file unreadable, a value of the wrong type,
     no curve), naming the file."""
@@ -115,7 +108,7 @@ def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
         return None, f"result.json lacks {', '.join(missing)}"
     for key, right, expected in (*REQUIRED_KEYS, *OPTIONAL_KEYS):
         if key in result and not right(result[key]):
-            return None, f"result.json's {key} is {_shown(result[key])}: expected {expected}"
+            return None, f"result.json's {key} is {shown(result[key])}: expected {expected}"
     try:
         with np.load(folder / "evaluations.npz") as data:
             timesteps, results = np.asarray(data["timesteps"]), np.asarray(data["results"])
@@ -151,6 +144,9 @@ def read_record(out: Path) -> dict[str, Any] | None:
     if not isinstance(record, dict) or record.get("format", FOLDER_FORMAT) != FOLDER_FORMAT or "env_id" not in record:
         raise FolderError(f"{path} is not the record of an sb3-hopper results folder (the protocol.json reproduce writes)")
     record_protocol(record, path)  # its fields are of the right types
+    entries = record.get("entries", {})
+    if not (isinstance(entries, dict) and all(isinstance(keys, dict) for keys in entries.values())):
+        raise FolderError(f"{path}: entries is {shown(entries)}: expected a mapping of rows to their entry keys")
     return record
 
 
@@ -174,7 +170,7 @@ def record_protocol(record: dict[str, Any], path: Path | str = "protocol.json") 
     for key, value in fields.items():
         right, expected = checks[key]
         if not right(value):
-            raise FolderError(f"{path}: {key} is {_shown(value)}: expected {expected}")
+            raise FolderError(f"{path}: {key} is {shown(value)}: expected {expected}")
     for key in ("seeds", "rows"):
         if key in fields:
             fields[key] = tuple(fields[key])
@@ -231,7 +227,7 @@ def write_record(out: Path, protocol: Protocol, record: dict[str, Any] | None) -
     old = record or {}
     rows = list(dict.fromkeys([*old.get("rows", []), *protocol.rows]))
     seeds = sorted({*old.get("seeds", []), *protocol.seeds})
-    entries = {**(old.get("entries") or {}), **{row: entry_keys(row, protocol) for row in protocol.rows}}
+    entries = {**(old.get("entries") or {}), **{result_row(row, protocol): entry_keys(row, protocol) for row in protocol.rows}}
     written = {
         "format": FOLDER_FORMAT,
         "version": FOLDER_VERSION,
@@ -241,9 +237,8 @@ def write_record(out: Path, protocol: Protocol, record: dict[str, Any] | None) -
         "seeds": seeds,
         "entries": entries,
     }
-    temporary = out / ".protocol.json.tmp"
-    temporary.write_text(json.dumps(written, indent=2, default=str) + "\n")
-    temporary.replace(out / "protocol.json")
+    text = json.dumps(written, indent=2, default=str) + "\n"
+    write_atomically(out / "protocol.json", lambda path: path.write_text(text))
 
 
 def run_fields(result: dict[str, Any], folder: Path, legacy: Protocol | None) -> dict[str, Any]:
@@ -281,21 +276,21 @@ def protocol_fields(row: str, protocol: Protocol) -> dict[str, Any]:
     return _normal({**fields, "extra": _row_extra(row, protocol.extra), "eval_at_start": True})
 
 
-def _identity_problem(result: dict[str, Any], row: str, seed: int) -> str | None:
+def identity_problem(result: dict[str, Any], row: str, seed: int) -> str | None:
     """Why a run's recorded identity is not its folder's (``row``, ``seed``), or None."""
     spec = result.get("spec") or {}
     recorded = (result["row"], result["seed"])
     if recorded != (row, seed):
         return f"its result.json is of {recorded[0]} seed {recorded[1]}, its folder of {row} seed {seed}"
     if spec and spec.get("seed") != seed:
-        return f"its result.json's spec is of seed {_shown(spec.get('seed'))}, its folder of seed {seed}"
+        return f"its result.json's spec is of seed {shown(spec.get('seed'))}, its folder of seed {seed}"
     options = spec.get("options")
     algo, engine = spec.get("algo"), options.get("engine", "sb3") if isinstance(options, dict) else "sb3"
     if isinstance(algo, str) and algo in registry.REGISTRY:
         try:
             trained = registry.on_engine(algo, engine).name
         except StopIteration:
-            return f"its result.json's spec names {algo} on an engine without it ({_shown(engine)})"
+            return f"its result.json's spec names {algo} on an engine without it ({shown(engine)})"
         if trained != row:
             return f"its result.json's spec trained {trained}, its folder is of {row}"
     return None
@@ -308,14 +303,15 @@ def _entry_of(folder: Path) -> tuple[Any, str | None]:
         return None, None
     try:
         hyperparams = yaml.safe_load(path.read_text())["hyperparams"]
-        if not isinstance(hyperparams, dict):
+        if not (isinstance(hyperparams, dict) and all(isinstance(key, str) for key in hyperparams)):
             raise TypeError
-    except (OSError, yaml.YAMLError, TypeError, KeyError) as error:
+        return _normal({key: value for key, value in hyperparams.items() if key != "n_timesteps"}), None
+    except (OSError, yaml.YAMLError, TypeError, KeyError, ValueError) as error:
         return None, f"config.yml is not a run's record ({type(error).__name__})"
-    return _normal({key: value for key, value in hyperparams.items() if key != "n_timesteps"}), None
 
 
-def _to_stderr(message: str) -> None:
+def to_stderr(message: str) -> None:
+    """Print a warning on stderr (where a table's left-out runs are named by default)."""
     print(message, file=sys.stderr)
 
 
@@ -336,7 +332,7 @@ class FolderRuns:
     left_out: list[tuple[str, str]] = field(default_factory=list)
 
 
-def scan(out: Path, warn: Callable[[str], None] = _to_stderr) -> FolderRuns:
+def scan(out: Path, warn: Callable[[str], None] = to_stderr) -> FolderRuns:
     """
     The runs a table of ``out`` counts and those it leaves out, each left out named through ``warn``.
 
@@ -367,7 +363,7 @@ def scan(out: Path, warn: Callable[[str], None] = _to_stderr) -> FolderRuns:
             if result is None:
                 found.left_out.append((name, str(problem)))
                 continue
-            problem = _identity_problem(result, row_folder.name, int(match.group(1)))
+            problem = identity_problem(result, row_folder.name, int(match.group(1)))
             if problem is not None:
                 found.left_out.append((name, problem))
             candidates.append((result, folder))
@@ -392,7 +388,7 @@ def scan(out: Path, warn: Callable[[str], None] = _to_stderr) -> FolderRuns:
         fields = run_fields(result, folder, reference)
         wanted = protocol_fields(row, reference) if reference is not None else {**common, "extra": fields["extra"]}
         if fields != wanted:
-            odd = "; ".join(f"{key} {_shown(fields.get(key))} (the folder's: {_shown(wanted.get(key))})"
+            odd = "; ".join(f"{key} {shown(fields.get(key))} (the folder's: {shown(wanted.get(key))})"
                             for key in wanted if fields.get(key) != wanted.get(key))  # fmt: skip
             found.left_out.append((name, f"made under another protocol: {odd}"))
             continue

@@ -40,6 +40,7 @@ def reproduce_ray(
     max_retries: int = 2,
     echo: Callable[[str], None] = print,
     run_fn: Callable[..., dict[str, Any]] = train_run,
+    redo: bool = False,
 ) -> list[dict[str, Any]]:
     """
     Run every missing (row, seed) of ``protocol`` as a Ray task, then write the table and figure as the local backend does.
@@ -53,6 +54,8 @@ def reproduce_ray(
     :param max_retries: how many times a failed task (an exception, or its worker or node lost) is retried
     :param echo: where the lines of the report go
     :param run_fn: the body of a task, ``train_run`` (tests give a failing one)
+    :param redo: train again the runs made under another protocol (they move to ``OUT/superseded/``), as the local
+        backend's ``redo``
     :return: the results of the runs (finished earlier ones included); failures have an ``error`` key
     """
     if max_retries < 0:
@@ -63,7 +66,7 @@ def reproduce_ray(
     ray = _import_ray()
     out = out.resolve()
     with folder_lock(out):
-        return _run_tasks(ray, protocol, out, address, num_cpus, sac_gpus, max_retries, echo, run_fn)
+        return _run_tasks(ray, protocol, out, address, num_cpus, sac_gpus, max_retries, echo, run_fn, redo)
 
 
 def _run_tasks(
@@ -76,9 +79,10 @@ def _run_tasks(
     max_retries: int,
     echo: Callable[[str], None],
     run_fn: Callable[..., dict[str, Any]],
+    redo: bool,
 ) -> list[dict[str, Any]]:
     """The body of :func:`reproduce_ray`, with the folder locked."""
-    todo, results = start(protocol, out, echo=echo)
+    todo, results = start(protocol, out, redo, echo)
     if not todo:
         echo(f"{len(results)} runs already there, none to run")
         return finish(out, results, echo)

@@ -1,7 +1,6 @@
 """The results table and the learning-curve figure of a ``reproduce`` folder, rebuilt from its runs alone."""
 
 import csv
-import sys
 import textwrap
 from collections.abc import Callable
 from pathlib import Path
@@ -12,7 +11,7 @@ import numpy as np
 from sb3_hopper import registry
 from sb3_hopper.common.config import ConfigError
 from sb3_hopper.configs import RunOptions
-from sb3_hopper.experiments.folder import FINAL_EVALUATIONS, KEPT, FolderRuns, read_record, scan
+from sb3_hopper.experiments.folder import FINAL_EVALUATIONS, KEPT, FolderRuns, read_record, scan, to_stderr
 from sb3_hopper.experiments.protocol import run_dir
 from sb3_hopper.run import RunSpec, accepted_overrides, entry_changes
 
@@ -25,11 +24,7 @@ RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance
 AUC_UNIT = 1e6
 
 
-def _to_stderr(message: str) -> None:
-    print(message, file=sys.stderr)
-
-
-def load_runs(out: Path, warn: Callable[[str], None] = _to_stderr) -> list[dict[str, Any]]:
+def load_runs(out: Path, warn: Callable[[str], None] = to_stderr) -> list[dict[str, Any]]:
     """The runs a table of ``out`` counts (:func:`sb3_hopper.experiments.folder.scan`); every run folder left out is
     named through ``warn`` with the reason."""
     return scan(out, warn).runs
@@ -240,7 +235,7 @@ DIAGNOSTIC_PANELS = (
 )
 
 
-def load_diagnostics(folder: Path, warn: Callable[[str], None] = _to_stderr) -> dict[str, np.ndarray]:
+def load_diagnostics(folder: Path, warn: Callable[[str], None] = to_stderr) -> dict[str, np.ndarray]:
     """A run's ``diagnostics.csv`` as columns (an empty cell: NaN); empty where there is none, or where it is not one
     (named through ``warn``)."""
     path = folder / "diagnostics.csv"

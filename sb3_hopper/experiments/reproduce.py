@@ -35,6 +35,7 @@ from sb3_hopper.experiments.folder import (
     FolderError,
     check_ours,
     differences,
+    identity_problem,
     load_result,
     protocol_fields,
     record_protocol,
@@ -45,7 +46,7 @@ from sb3_hopper.experiments.folder import (
 from sb3_hopper.experiments.protocol import Protocol, check_protocol, result_row, run_dir, run_spec
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.registry import SAC
-from sb3_hopper.run import build, entry_differences, record_differences, run, spec_record
+from sb3_hopper.run import STOP_SIGNALS, build, entry_differences, record_differences, run, spec_record
 
 
 class ReproduceError(ValueError):
@@ -146,13 +147,7 @@ def plan(
         except FolderError as error:
             raise ReproduceError(str(error)) from None
     legacy = record_protocol(record) if record is not None else None
-    changed = differences(legacy, protocol) if legacy is not None else []
-    if changed and not redo:
-        raise ReproduceError(
-            f"{out} is a results folder of another protocol than this call's: {'; '.join(changed)}. Give the "
-            "folder's, another --out, or --redo to make it a folder of this protocol (its runs made under another "
-            "move to superseded/)"
-        )
+    changed = _refused(out, legacy, protocol, redo)
     todo, reused, mismatched, aside = [], [], [], []
     unrecorded: dict[str, int] = {}  # a row's reused runs made before config.yml
     for row in protocol.rows:
@@ -162,17 +157,22 @@ def plan(
                 todo.append((row, seed))
                 continue
             result, problem = load_result(folder)
-            if result is not None and (result["row"], result["seed"]) != (result_row(row, protocol), seed):
-                problem = f"its result.json is of {result['row']} seed {result['seed']}"
-                result = None
+            if result is not None:
+                problem = identity_problem(result, result_row(row, protocol), seed)
+                result = None if problem is not None else result
             if result is None:
                 echo(f"warning: {folder} is not a whole run ({problem}): it is moved to superseded/ and done again")
                 aside.append(folder)
                 todo.append((row, seed))
                 continue
             spec = run_spec(row, seed, protocol)
-            recorded = result.get("spec") or (spec_record(run_spec(row, seed, legacy)) if legacy is not None else {})
-            differences_ = record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec)
+            if result.get("spec"):
+                differences_ = record_differences(result["spec"], spec_record(spec))
+            else:  # made before result.json recorded its spec: what it recorded itself, the folder's record the rest
+                made, wanted = run_fields(result, folder, legacy), protocol_fields(result_row(row, protocol), protocol)
+                differences_ = [f"{key}: {made.get(key)!r} -> {value!r}" for key, value in wanted.items()
+                                if made.get(key) != value]  # fmt: skip
+            differences_ = differences_ or entry_differences(folder, spec)
             unchecked = not (folder / "config.yml").is_file()  # made before it: its entry's keys are not known
             if redo and (differences_ or unchecked):
                 aside.append(folder)
@@ -207,6 +207,18 @@ def plan(
         target.parent.mkdir(parents=True, exist_ok=True)
         os.replace(folder, target)
     return todo, reused
+
+
+def _refused(out: Path, folder: Protocol | None, protocol: Protocol, redo: bool) -> list[str]:
+    """How ``protocol`` differs from the folder's; a ReproduceError if it does, unless ``redo``."""
+    changed = differences(folder, protocol) if folder is not None else []
+    if changed and not redo:
+        raise ReproduceError(
+            f"{out} is a results folder of another protocol than this call's: {'; '.join(changed)}. Give the "
+            "folder's, another --out, or --redo to make it a folder of this protocol (its runs made under another "
+            "move to superseded/)"
+        )
+    return changed
 
 
 def _made_under_another(out: Path, protocol: Protocol, legacy: Protocol | None, asked: set[Path]) -> list[Path]:
@@ -301,7 +313,7 @@ def _child(job: Job, connection: Any, counter: Any) -> None:
     for signum in (signal.SIGTERM, signal.SIGHUP):
         if signal.getsignal(signum) is not signal.SIG_IGN:
             signal.signal(signum, signal.SIG_DFL)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the parent around the fork
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked by the parent around the fork
     _die_with_parent()
     _STEPS = counter
     row, seed, protocol, out = job
@@ -361,12 +373,12 @@ def run_jobs(jobs: Sequence[Job], workers: int | None = None, retries: int = 0) 
                 tries[index] = tries.get(index, 0) + 1
                 receive, send = context.Pipe(duplex=False)
                 process = context.Process(target=_child, args=(job, send, counter), daemon=True)
-                # A Ctrl-C between the fork and the child's own handler would reach the child: block it meanwhile
-                signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+                # A stop signal between the fork and the child's own handlers would reach the child: block them meanwhile
+                signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
                 try:
                     process.start()
                 finally:
-                    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+                    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
                 send.close()
                 running[process.sentinel] = (process, receive, (index, job))
             for sentinel in wait(list(running), timeout=2.0):
@@ -471,9 +483,7 @@ def dry_run(protocol: Protocol, out: Path, workers: int | None, echo: Callable[[
     """Print the runs still to do and an estimate of their training time from a short calibration."""
     check_protocol(protocol)
     record = ours(out)
-    changed = differences(record_protocol(record), protocol) if record is not None else []
-    if changed:
-        echo(f"{out} is a folder of another protocol ({'; '.join(changed)}): reproduce refuses this call without --redo")
+    _refused(out, record_protocol(record) if record is not None else None, protocol, redo=False)
     todo = [
         (row, seed)
         for row in protocol.rows
