@@ -287,6 +287,18 @@ def test_a_run_of_before_its_spec_is_checked_on_what_it_recorded_itself(results,
     assert "`runs/reinforce/seed1`: made under another protocol: timesteps 900 (the folder's: 600)" in text
 
 
+def test_the_reports_hopper_numbers_stand_beside_hopper_runs_only(results, capsys):
+    _, text, _ = table(results, capsys)
+    assert row_line(text).endswith("| 1508 ± 38 | 28 ± 7 |")  # Hopper-v4: the report's own row
+    for path in results.glob("runs/reinforce/seed*/result.json"):  # the same runs, recorded as Walker2d's
+        result = json.loads(path.read_text())
+        path.write_text(json.dumps({**result, "env": "Walker2d-v4", "spec": {**result["spec"], "env_id": "Walker2d-v4"}}))
+    record = json.loads((results / "protocol.json").read_text())
+    (results / "protocol.json").write_text(json.dumps({**record, "env_id": "Walker2d-v4"}))
+    _, text, _ = table(results, capsys)
+    assert "# Results on Walker2d-v4" in text and row_line(text).endswith("| - | - |")
+
+
 def test_a_row_never_averages_runs_of_another_protocol_or_entry(results, capsys):
     # A run of another budget put into the folder by hand: left out and named, the other counted
     path = results / "runs" / "reinforce" / "seed1" / "result.json"

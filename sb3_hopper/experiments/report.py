@@ -157,6 +157,8 @@ def write_table(out: Path, found: FolderRuns | None = None) -> str:
     by_row: dict[str, list[dict[str, Any]]] = {}
     for run in runs:
         by_row.setdefault(run["row"], []).append(run)
+    # The report's numbers are of Hopper: beside the runs of another task they would compare unlike with unlike
+    hopper = found.fields is not None and str(found.fields["env_id"]).startswith("Hopper-")
     lines = [
         *_header(found, runs),
         "| algorithm | seeds | performance (mean ± std over seeds) | performance IQM [95% CI] "
@@ -175,7 +177,7 @@ def write_table(out: Path, found: FolderRuns | None = None) -> str:
         final = [run["final"] for run in row_runs if "final" in run]
         kept = sum(run.get("kept", False) for run in row_runs)
         iqm, low, high = iqm_ci(performance)
-        report = row.report if row is not None else None
+        report = row.report if row is not None and hopper else None
         lines.append(
             f"| {row_label(name, row_runs, protocol, out)} | {len(row_runs)} | "
             f"{np.mean(performance):.0f} ± {np.std(performance):.0f} | "
