@@ -106,7 +106,11 @@ _SB3 = tuple(
     for cls in (stable_baselines3.A2C, stable_baselines3.PPO, stable_baselines3.TD3)
 )
 
-REGISTRY: dict[str, Algo] = {algo.name: algo for algo in _REPORT + _TUNED + _ENGINES + _SB3}
+# SB3's PPO with rl_zoo3's own hyperparameters (zoo_configs/ppo_zoo.yml, copied from rl_zoo3's ppo.yml): the
+# same-protocol anchor of the benchmark beyond Hopper (docs/results/benchmark.md)
+_ZOO = (Algo("ppo_zoo", "SB3 PPO (rl_zoo3's hyperparameters)", SB3_BASELINE, stable_baselines3.PPO, config="ppo_zoo"),)
+
+REGISTRY: dict[str, Algo] = {algo.name: algo for algo in _REPORT + _TUNED + _ENGINES + _SB3 + _ZOO}
 # The report's rows, in its table's order
 REPORT_NAMES = tuple(algo.name for algo in _REPORT)
 # The names with a packaged config entry of their own engine (what `sb3-hopper train` and rl_zoo3 accept)

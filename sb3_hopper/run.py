@@ -45,7 +45,7 @@ from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_paramete
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
-from sb3_hopper.registry import SB3_BASELINE, Algo
+from sb3_hopper.registry import Algo
 
 # The keys of result.json, in order
 RESULT_KEYS = (
@@ -175,8 +175,8 @@ def accepted_overrides(algo: str, overrides: dict[str, Any]) -> dict[str, Any]:
 
 
 def load_spec_entry(spec: RunSpec) -> ZooEntry | None:
-    """The checked config entry of the run, with its overrides; None for an SB3 baseline (no entry)."""
-    if spec.record.family == SB3_BASELINE:
+    """The checked config entry of the run, with its overrides; None for an SB3 algorithm with its defaults (no entry)."""
+    if spec.record.config is None:
         return None
     return load_entry(spec.algo, spec.env_id, spec.config, spec.overrides, trusted=spec.trusted, engine=spec.options.engine)
 
