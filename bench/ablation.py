@@ -172,10 +172,18 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
 }  # fmt: skip
 
 
-def stability_variants(tuned: str) -> dict[str, Variant]:
-    """The ``tuned`` entry as it is, and each candidate fix of :data:`STABILITY` on top of it alone."""
+# Candidate changes of a tuned entry on another task than Hopper (issue 27), one change each on top of the task's
+# entry, which starts as Hopper's (zoo_configs/<tuned>.yml). The order names the folders (fixN): append only.
+TASK: dict[str, dict[str, dict[str, Any]]] = {
+    "gae_reinforce_tuned": {},
+    "reinforce_tuned": {},
+}
+
+
+def stability_variants(tuned: str, screen: dict[str, dict[str, dict[str, Any]]] = STABILITY) -> dict[str, Variant]:
+    """The ``tuned`` entry as it is, and each candidate fix of ``screen`` (default :data:`STABILITY`) on top of it alone."""
     table: dict[str, Variant] = {"tuned": ("the tuned entry", tuned, {})}
-    for index, (change, overrides) in enumerate(STABILITY.get(tuned, {}).items()):
+    for index, (change, overrides) in enumerate(screen.get(tuned, {}).items()):
         table[f"fix{index}"] = (f"tuned + {change}", tuned, overrides)
     return table
 
@@ -212,16 +220,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="+", default=None, help="run these variants only (default: all)")
     parser.add_argument(
         "--screen",
-        choices=("ablation", "stability"),
+        choices=("ablation", "stability", "task"),
         default="ablation",
-        help="the leave-one-out ablation, or the candidate fixes for long runs (default: ablation)",
+        help="the leave-one-out ablation, the candidate fixes for long runs, or the candidate changes for another "
+        "task than Hopper (default: ablation)",
     )
+    parser.add_argument("--env", default="Hopper-v4", help="the task (default: Hopper-v4)")
     parser.add_argument("--diagnostics-freq", type=int, default=0, help="measure an update every N steps (0: none)")
     args = parser.parse_args(argv)
 
-    table = variants(args.tuned) if args.screen == "ablation" else stability_variants(args.tuned)
+    screens = {"stability": STABILITY, "task": TASK}
+    table = variants(args.tuned) if args.screen == "ablation" else stability_variants(args.tuned, screens[args.screen])
     chosen = {name: table[name] for name in (args.only or table)}
     base = Protocol(
+        env_id=args.env,
         timesteps=args.timesteps,
         eval_freq=args.eval_freq,
         eval_episodes=args.eval_episodes,
@@ -260,7 +272,11 @@ def main(argv: list[str] | None = None) -> int:
         writer = csv.DictWriter(file, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    title = "Ablation" if args.screen == "ablation" else "Stability screen (candidate fixes for long runs)"
+    title = {
+        "ablation": "Ablation",
+        "stability": "Stability screen (candidate fixes for long runs)",
+        "task": "Task screen (candidate changes for another task)",
+    }[args.screen]
     lines = [
         f"# {title} of {args.tuned} on {base.env_id}",
         "",

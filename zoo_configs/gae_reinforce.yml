@@ -12,6 +12,8 @@ Hopper-v4: &report
   n_critic_updates: 80
 
 Hopper-v5: *report
+# The other tasks: Hopper's settings, untuned for that task (the report ran Hopper only);
+# docs/results/benchmark.md measures them at 1M as its untuned baseline.
 HalfCheetah-v4: *report
 HalfCheetah-v5: *report
 Walker2d-v4: *report

@@ -52,3 +52,12 @@ Hopper-v4: &tuned
   policy_kwargs: "dict(log_std_init=0.0, squash_mean=True)"
 
 Hopper-v5: *tuned
+
+# The other tasks (issue 27): Hopper's entry, the starting point of each task's screen
+# (bench/ablation.py --screen task); an entry of a task's own replaces its line once its screen has run.
+Walker2d-v4: *tuned
+Walker2d-v5: *tuned
+HalfCheetah-v4: *tuned
+HalfCheetah-v5: *tuned
+Ant-v4: *tuned
+Ant-v5: *tuned

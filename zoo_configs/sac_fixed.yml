@@ -18,6 +18,7 @@ Hopper-v4: &report
   policy_kwargs: 'dict(net_arch=[256, 256])'
 
 Hopper-v5: *report
+# The other tasks: Hopper's settings, untuned for that task (the report ran Hopper only).
 HalfCheetah-v4: *report
 HalfCheetah-v5: *report
 Walker2d-v4: *report
