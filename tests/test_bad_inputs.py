@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from stable_baselines3 import PPO
 
-from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC
+from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC, registry
 from sb3_hopper.callbacks import AUCEvalCallback
 from sb3_hopper.cli import main
 
@@ -583,3 +583,17 @@ def test_a_yaml_alias_bomb_is_a_bounded_line_within_seconds(tmp_path):
         code, seconds = times[path]
         assert code == 2 and seconds < 2 and len(line) < 1000, (path, code, seconds, line[:300])
         assert "holds more than 100000 values once its YAML aliases are expanded" in line, line[:300]
+
+
+@pytest.mark.parametrize("algo", sorted({*registry.TUNED_NAMES, "ppo_zoo"}))
+def test_an_env_id_missing_from_a_tuned_file_fails_before_anything_is_built(algo, tmp_path, capsys, monkeypatch):
+    import sb3_hopper.configs as configs
+
+    monkeypatch.setattr(configs, "make_vec_env", lambda *a, **k: pytest.fail("an env was built"))
+    out = tmp_path / "out"
+    argv = ["reproduce", "--env", "Swimmer-v4", "--rows", algo, "--seeds", "0", "--timesteps", "2000", "--out", str(out)]
+    assert exit_code(argv) == 2
+    error = capsys.readouterr().err
+    assert re.search(rf"no entry for 'Swimmer-v4' in '[^']*{registry.REGISTRY[algo].config}\.yml': available entries "
+                     r"are Hopper-v4, Hopper-v5", error), error  # fmt: skip
+    assert "Traceback" not in error and not out.exists()

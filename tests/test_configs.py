@@ -1,10 +1,12 @@
 """zoo_configs/: every entry loads and builds its model; the report entries equal the defaults; bad input fails early."""
 
 import inspect
+from pathlib import Path
 
 import pytest
 import torch as th
 import yaml
+from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
 from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC, registry
@@ -15,14 +17,50 @@ from sb3_hopper.registry import REGISTRY, REPORT_NAMES, SAC, TUNED_NAMES
 ALGOS = registry.CONFIG_NAMES
 REPORT_ALGOS, TUNED_ALGOS = REPORT_NAMES, TUNED_NAMES
 ENTRIES = [(algo, env_id) for algo in ALGOS for env_id in yaml.safe_load(config_path(algo).read_text())]
+# The entries of the benchmark beyond Hopper (docs/results/benchmark.md): our two tuned REINFORCE entries and the
+# PPO anchor, each with an entry for every task and both versions
+TASKS = ("Hopper", "Walker2d", "HalfCheetah", "Ant")
+BENCHMARK_ALGOS = ("gae_reinforce_tuned", "reinforce_tuned", "ppo_zoo")
 
 
 def test_every_algorithm_has_a_file_with_hopper_and_other_mujoco_entries():
     for algo in REPORT_ALGOS:
         env_ids = set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text()))
         assert {"Hopper-v4", "Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5"} <= env_ids, algo
-    for algo in TUNED_ALGOS:  # tuned on Hopper only
+    for algo in set(TUNED_ALGOS) - set(BENCHMARK_ALGOS):  # tuned on Hopper only
         assert set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text())) == {"Hopper-v4", "Hopper-v5"}, algo
+
+
+@pytest.mark.parametrize("algo", BENCHMARK_ALGOS)
+def test_a_benchmark_entry_covers_every_task_and_v5_reuses_v4(algo):
+    data = yaml.safe_load(config_path(algo).read_text())
+    assert set(data) == {f"{task}-{version}" for task in TASKS for version in ("v4", "v5")}
+    for task in TASKS:
+        assert data[f"{task}-v5"] == data[f"{task}-v4"], task
+
+
+@pytest.mark.parametrize("algo", BENCHMARK_ALGOS)
+@pytest.mark.parametrize("task", TASKS[1:])
+def test_a_benchmark_entry_trains_a_few_hundred_steps(algo, task):
+    entry = load_entry(algo, f"{task}-v4")
+    model = entry.make_model(seed=0).learn(300)
+    assert model.num_timesteps >= 300 and isinstance(model, REGISTRY[algo].algo_class)
+    # Every benchmark entry normalizes (VecNormalize); its statistics moved with the steps taken
+    vec_normalize = model.get_vec_normalize_env()
+    assert isinstance(vec_normalize, VecNormalize) and vec_normalize.obs_rms.count > 300
+    if algo == "reinforce_tuned":  # still REINFORCE on every task: complete episodes of one env
+        assert model.n_steps is None and model.env.num_envs == 1
+
+
+def test_the_ppo_anchor_is_rl_zoo3s_own_entry():
+    rl_zoo3 = pytest.importorskip("rl_zoo3")
+    if rl_zoo3.__version__ != "2.9.2":
+        pytest.skip(f"zoo_configs/ppo_zoo.yml copies rl_zoo3 2.9.2; installed is {rl_zoo3.__version__}")
+    theirs = yaml.safe_load((Path(rl_zoo3.__file__).parent / "hyperparams" / "ppo.yml").read_text())
+    ours = yaml.safe_load(config_path("ppo_zoo").read_text())
+    for task in TASKS:
+        assert ours[f"{task}-v4"] == theirs[f"{task}-v4"], task
+    assert REGISTRY["ppo_zoo"].algo_class is PPO
 
 
 @pytest.mark.parametrize("algo", TUNED_ALGOS)
@@ -44,7 +82,7 @@ def test_entry_loads_and_constructs(algo, env_id):
     assert isinstance(model, REGISTRY[algo].algo_class)
     # The report's budget, but for the entry tuned for 1M-step runs (docs/results/stability.md)
     assert model.env.num_envs == entry.n_envs
-    assert entry.n_timesteps == (1_000_000 if algo == "gae_reinforce_tuned" else 100_000)
+    assert entry.n_timesteps == (1_000_000 if algo in ("gae_reinforce_tuned", "ppo_zoo") else 100_000)
 
 
 @pytest.mark.parametrize("algo", REPORT_ALGOS)
