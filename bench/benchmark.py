@@ -1,0 +1,177 @@
+"""The benchmark beyond Hopper: per task, our tuned entries, the report's GAE-REINFORCE settings (the untuned baseline)
+and the PPO anchor, all under one protocol, beside the public numbers with their metric and source.
+
+    python bench/benchmark.py    # docs/results/benchmark.md, each folder's table and figure, README.md's table
+
+Every cell comes from a committed ``reproduce`` folder, ``docs/results/benchmark_1m/ENV`` (its ``README.md`` gives the
+commands): the runs its table counts (``sb3_hopper.experiments.folder.scan``). A row without runs says so. The v5
+check rows come from ``docs/results/benchmark_1m/ENV-v5``.
+"""
+
+import argparse
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_hopper import registry
+from sb3_hopper.experiments.report import KEPT, load_runs, row_label, write_plot, write_table
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "docs" / "results"
+FOLDERS = RESULTS / "benchmark_1m"
+TASKS = ("Walker2d", "HalfCheetah", "Ant")
+# The rows of a task's table, in order: our tuned entries, the untuned baseline, the anchor
+ROWS = ("gae_reinforce_tuned", "reinforce_tuned", "gae_reinforce", "ppo_zoo")
+ON_POLICY_OURS = ("gae_reinforce_tuned", "reinforce_tuned")
+# Public numbers at 1M steps (the project's design notes, section 3b, collected 2026-12): per task, (source, metric,
+# value). The metrics differ, so each is named; none is our protocol.
+TIANSHOU = "Tianshou README: best seed-mean over its evaluation points, 10 seeds, v3 (flatters against a final score)"
+ZOO = "rl-zoo3 benchmark.md: one run, final model, v3"
+CLEANRL = "CleanRL: mean return of the last 100 training episodes, 3 seeds, v4"
+PUBLIC: dict[str, list[tuple[str, str, float]]] = {
+    "Walker2d": [("Tianshou REINFORCE", TIANSHOU, 391), ("Tianshou A2C", TIANSHOU, 1092), ("Tianshou PPO", TIANSHOU, 3589),
+                 ("rl-zoo3 A2C", ZOO, 582), ("rl-zoo3 PPO", ZOO, 3479), ("CleanRL PPO", CLEANRL, 2288)],
+    "HalfCheetah": [("Tianshou REINFORCE", TIANSHOU, 512), ("Tianshou A2C", TIANSHOU, 1830),
+                    ("Tianshou PPO", TIANSHOU, 5784), ("rl-zoo3 A2C", ZOO, 3041), ("rl-zoo3 PPO", ZOO, 5819),
+                    ("CleanRL PPO", CLEANRL, 1443)],
+    "Ant": [("Tianshou REINFORCE", TIANSHOU, 179), ("Tianshou A2C", TIANSHOU, 3485), ("Tianshou PPO", TIANSHOU, 3258),
+            ("rl-zoo3 A2C", ZOO, -44), ("rl-zoo3 PPO", ZOO, 1327)],
+}  # fmt: skip
+# The issue's targets for the final score (mean of the last 3 evaluations): (name, value, what it is)
+TARGETS: dict[str, list[tuple[str, float, str]]] = {
+    "Walker2d": [("must", 1092, "Tianshou A2C"), ("goal", 3589, "Tianshou PPO"),
+                 ("REINFORCE", 1173, "3 x Tianshou REINFORCE")],
+    "HalfCheetah": [("must", 3041, "rl-zoo3 A2C, one run"), ("goal", 5784, "Tianshou PPO"),
+                    ("REINFORCE", 1536, "3 x Tianshou REINFORCE")],
+    "Ant": [("must", 3485, "Tianshou A2C"), ("goal", 3485, "Tianshou A2C, which tops its PPO there"),
+            ("REINFORCE", 537, "3 x Tianshou REINFORCE")],
+}  # fmt: skip
+# What a target is checked against: the best tuned on-policy entry's final, or the REINFORCE entry's
+TARGET_ROWS = {"must": ON_POLICY_OURS, "goal": ON_POLICY_OURS, "REINFORCE": ("reinforce_tuned",)}
+BEGIN, END = "<!-- beyond-hopper: bench/benchmark.py -->", "<!-- /beyond-hopper -->"
+PAGE = "docs/results/benchmark.md"
+
+
+def spread(values: list[float]) -> str:
+    return f"{np.mean(values):.0f} ± {np.std(values):.0f}"
+
+
+def runs_of(folder: Path) -> dict[str, list[dict[str, Any]]]:
+    """The counted runs of ``folder`` by row (none when it has no runs yet); a row run with overrides is refused."""
+    runs = load_runs(folder) if (folder / "runs").is_dir() else []
+    by_row: dict[str, list[dict[str, Any]]] = {}
+    for run in runs:
+        by_row.setdefault(run["row"], []).append(run)
+    for row, row_runs in by_row.items():
+        label = row_label(row, row_runs, out=folder)
+        if label != registry.REGISTRY[row].label:
+            raise SystemExit(f"{folder}: the runs of {row} are not its entry as it is ({label}): give runs without overrides")
+    return by_row
+
+
+def final(runs: list[dict[str, Any]]) -> float:
+    return float(np.mean([run["final"] for run in runs]))
+
+
+def row_line(label: str, runs: list[dict[str, Any]]) -> str:
+    if not runs:
+        return f"| {label} | not run yet | | | | | |"
+    hours = sum(run["train_seconds"] + run.get("eval_seconds", 0.0) for run in runs) / 3600
+    return (
+        f"| {label} | {spread([run['performance'] for run in runs])} | {spread([run['final'] for run in runs])} | "
+        f"{sum(run['kept'] for run in runs)}/{len(runs)} | {spread([run['auc_normalized'] for run in runs])} | "
+        f"{' '.join(str(run['seed']) for run in sorted(runs, key=lambda run: run['seed']))} | {hours:.1f} |"
+    )
+
+
+def best_ours(by_row: dict[str, list[dict[str, Any]]], rows: tuple[str, ...]) -> tuple[str, float] | None:
+    """The row of ``rows`` with the highest mean final, and that final (None: none of them has runs)."""
+    scored = [(row, final(by_row[row])) for row in rows if by_row.get(row)]
+    return max(scored, key=lambda item: item[1]) if scored else None
+
+
+def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]:
+    folder = FOLDERS / f"{task}-v4"
+    by_row = runs_of(folder)
+    if by_row:
+        write_table(folder)
+        write_plot(folder)
+    lines = [
+        f"## {task}-v4",
+        "",
+        "| row | best weights (50 episodes) | final (last 3 evaluations) | kept | normalized AUC | seeds | worker-hours |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in ROWS:
+        lines.append(row_line(f"{registry.REGISTRY[row].label} (`{row}`)", by_row.get(row, [])))
+    check = runs_of(FOLDERS / f"{task}-v5")
+    for row, runs in check.items():
+        lines.append(row_line(f"v5 check: {registry.REGISTRY[row].label} (`{row}`) on {task}-v5", runs))
+    lines += ["", f"Public numbers at 1M steps ({task}; none of them is this protocol):", ""]
+    lines += ["| source | return | metric |", "|---|---|---|"]
+    lines += [f"| {source} | {value:.0f} | {metric} |" for source, metric, value in PUBLIC[task]]
+    lines += ["", "Targets (the final of our entries against the issue's targets):", ""]
+    anchor = f"{final(by_row['ppo_zoo']):.0f}" if by_row.get("ppo_zoo") else "not run yet"
+    for name, value, what in TARGETS[task]:
+        best = best_ours(by_row, TARGET_ROWS[name])
+        if best is None:
+            verdict = "not run yet"
+        else:
+            row, score = best
+            verdict = f"`{row}` {score:.0f}: {'met' if score >= value else 'missed'} by {abs(score - value):.0f}"
+        lines.append(f"- {name}: final >= {value:.0f} ({what}): {verdict}; the PPO anchor's final: {anchor}.")
+    if by_row:
+        figure = (folder / "learning_curves.png").relative_to(RESULTS)
+        lines += ["", f"![{task}-v4 learning curves]({figure.as_posix()})"]
+    return [*lines, ""], by_row
+
+
+def readme_table(found: dict[str, dict[str, list[dict[str, Any]]]]) -> str:
+    lines = [
+        "| task | ours: best on-policy final at 1M | best public on-policy number at 1M |",
+        "|---|---|---|",
+    ]
+    for task in TASKS:
+        best = best_ours(found[task], ON_POLICY_OURS)
+        ours = "not run yet" if best is None else f"{best[1]:.0f} (`{best[0]}`, {len(found[task][best[0]])} seeds)"
+        source, metric, value = max(PUBLIC[task], key=lambda item: item[2])
+        lines.append(f"| {task}-v4 | {ours} | {value:.0f} ({source}; {metric.split(':')[1].strip()}) |")
+    lines.append(f"\nEvery row, the PPO anchor run here and the public numbers: [{PAGE}]({PAGE}).")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    args = parser.parse_args(argv)
+    lines = [
+        "# Beyond Hopper: a benchmark on Walker2d, HalfCheetah and Ant",
+        "",
+        "Made by `python bench/benchmark.py` from the folders of `docs/results/benchmark_1m/` (their `README.md` "
+        "gives the commands that made them). Protocol: 1M steps a run, 10 deterministic evaluation episodes every "
+        "10,000 steps and at the start, best weights scored over 50 episodes; final = the mean of the last 3 "
+        f"evaluations, the score of the model a run ends with; kept = the seeds whose final is at least {KEPT} x "
+        "their best weights' score; normalized AUC = the average return over the evaluation curve. Mean ± std "
+        "over seeds; worker-hours = training and evaluation time summed over the runs, one core each.",
+        "",
+    ]
+    found = {}
+    for task in TASKS:
+        section, found[task] = task_section(task)
+        lines += section
+    page = "\n".join(lines)
+    (ROOT / PAGE).write_text(page)
+    text = readme_table(found)
+    readme = args.readme.read_text()
+    if BEGIN in readme and END in readme:
+        pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.DOTALL)
+        args.readme.write_text(pattern.sub(lambda _: f"{BEGIN}\n{text}{END}", readme))
+    print(page)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
