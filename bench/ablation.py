@@ -175,8 +175,21 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
 # Candidate changes of a tuned entry on another task than Hopper (issue 27), one change each on top of the task's
 # entry, which starts as Hopper's (zoo_configs/<tuned>.yml). The order names the folders (fixN): append only.
 TASK: dict[str, dict[str, dict[str, Any]]] = {
-    "gae_reinforce_tuned": {},
-    "reinforce_tuned": {},
+    "gae_reinforce_tuned": {
+        # HalfCheetah with Hopper's entry (seed 0): the deterministic policy's score swings by hundreds between
+        # evaluations while the std stays near 0.7-0.8 and the action means sit near the bounds; rl_zoo3's PPO
+        # starts these tasks at std exp(-2). A smaller initial std, the mean still squashed
+        "initial std exp(-1) = 0.37": {"policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True)"},
+        # Its updates are small (KL ~1e-4 an update): twice the rollout (16 envs x 32 steps, 512 transitions an
+        # update), or three times the step size
+        "16 envs x 32 steps (512 transitions an update)": {"n_envs": 16},
+        "learning rates lin_3e-3": {"learning_rate": "lin_3e-3", "critic_learning_rate": "lin_3e-3"},
+    },
+    "reinforce_tuned": {
+        "initial std exp(-1) = 0.37": {"policy_kwargs": "dict(log_std_init=-1.0)"},
+        "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
+        "action mean squashed into the bounds": {"policy_kwargs": "dict(squash_mean=True)"},
+    },
 }
 
 

@@ -22,6 +22,7 @@ from sb3_hopper.experiments.report import KEPT, load_runs, row_label, write_plot
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
 FOLDERS = RESULTS / "benchmark_1m"
+SCREENS = RESULTS / "screen_1m"
 TASKS = ("Walker2d", "HalfCheetah", "Ant")
 # The rows of a task's table, in order: our tuned entries, the untuned baseline, the anchor
 ROWS = ("gae_reinforce_tuned", "reinforce_tuned", "gae_reinforce", "ppo_zoo")
@@ -79,7 +80,7 @@ def final(runs: list[dict[str, Any]]) -> float:
 def row_line(label: str, runs: list[dict[str, Any]]) -> str:
     if not runs:
         return f"| {label} | not run yet | | | | | |"
-    hours = sum(run["train_seconds"] + run.get("eval_seconds", 0.0) for run in runs) / 3600
+    hours = sum(run["train_seconds"] for run in runs) / 3600  # evaluations included (result.json's train_seconds)
     return (
         f"| {label} | {spread([run['performance'] for run in runs])} | {spread([run['final'] for run in runs])} | "
         f"{sum(run['kept'] for run in runs)}/{len(runs)} | {spread([run['auc_normalized'] for run in runs])} | "
@@ -107,9 +108,6 @@ def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]
     ]
     for row in ROWS:
         lines.append(row_line(f"{registry.REGISTRY[row].label} (`{row}`)", by_row.get(row, [])))
-    check = runs_of(FOLDERS / f"{task}-v5")
-    for row, runs in check.items():
-        lines.append(row_line(f"v5 check: {registry.REGISTRY[row].label} (`{row}`) on {task}-v5", runs))
     lines += ["", f"Public numbers at 1M steps ({task}; none of them is this protocol):", ""]
     lines += ["| source | return | metric |", "|---|---|---|"]
     lines += [f"| {source} | {value:.0f} | {metric} |" for source, metric, value in PUBLIC[task]]
@@ -121,12 +119,42 @@ def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]
             verdict = "not run yet"
         else:
             row, score = best
-            verdict = f"`{row}` {score:.0f}: {'met' if score >= value else 'missed'} by {abs(score - value):.0f}"
+            verdict = f"`{row}` {score:.0f}: " + (
+                f"met (+{score - value:.0f})" if score >= value else f"missed by {value - score:.0f}"
+            )
         lines.append(f"- {name}: final >= {value:.0f} ({what}): {verdict}; the PPO anchor's final: {anchor}.")
     if by_row:
         figure = (folder / "learning_curves.png").relative_to(RESULTS)
         lines += ["", f"![{task}-v4 learning curves]({figure.as_posix()})"]
+    for algo in ON_POLICY_OURS:
+        screen = SCREENS / f"{task}-v4" / algo / "ablation.md"
+        if screen.is_file():  # the screen's table as bench/ablation.py wrote it, its variants' folders beside it
+            where = screen.relative_to(RESULTS).as_posix()
+            lines += ["", f"Screen of `{algo}` on {task}-v4 (`{where}`, its command in `screen_1m/README.md`):", ""]
+            lines += [line for line in screen.read_text().splitlines() if line.startswith("|")]
     return [*lines, ""], by_row
+
+
+def hopper_section() -> list[str]:
+    """Hopper-v4's tuned rows (``docs/results/tuned_1m``: this protocol, its evaluations one env at a time) and the
+    v5 check rows."""
+    by_row = runs_of(RESULTS / "tuned_1m")
+    lines = [
+        "## Hopper-v4 and the v5 check",
+        "",
+        "The tuned entries on Hopper-v4 from `docs/results/tuned_1m` (the same protocol, its evaluation episodes run "
+        "one env at a time; [tuning.md](tuning.md)), and the v5 check rows of each task: the same entry on the v5 id "
+        "(`docs/results/benchmark_1m/ENV-v5`).",
+        "",
+        "| row | best weights (50 episodes) | final (last 3 evaluations) | kept | normalized AUC | seeds | worker-hours |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in ON_POLICY_OURS:
+        lines.append(row_line(f"{registry.REGISTRY[row].label} (`{row}`), Hopper-v4", by_row.get(row, [])))
+    for task in ("Hopper", *TASKS):
+        for row, runs in runs_of(FOLDERS / f"{task}-v5").items():
+            lines.append(row_line(f"v5 check: {registry.REGISTRY[row].label} (`{row}`), {task}-v5", runs))
+    return [*lines, ""]
 
 
 def readme_table(found: dict[str, dict[str, list[dict[str, Any]]]]) -> str:
@@ -155,13 +183,14 @@ def main(argv: list[str] | None = None) -> int:
         "10,000 steps and at the start, best weights scored over 50 episodes; final = the mean of the last 3 "
         f"evaluations, the score of the model a run ends with; kept = the seeds whose final is at least {KEPT} x "
         "their best weights' score; normalized AUC = the average return over the evaluation curve. Mean ± std "
-        "over seeds; worker-hours = training and evaluation time summed over the runs, one core each.",
+        "over seeds; worker-hours = the runs' training time, evaluations included, summed (one core a run).",
         "",
     ]
     found = {}
     for task in TASKS:
         section, found[task] = task_section(task)
         lines += section
+    lines += hopper_section()
     page = "\n".join(lines)
     (ROOT / PAGE).write_text(page)
     text = readme_table(found)
