@@ -2,6 +2,7 @@
 
 sb3-hopper train reinforce --env Hopper-v4 [--timesteps N] [--seed S] [--config FILE] [-p key=value ...]
 sb3-hopper evaluate logs/reinforce_Hopper-v4_seed0 [--episodes 50] [--seeds 0 1 2]
+sb3-hopper record logs/reinforce_Hopper-v4_seed0 [--out video.gif] [--seconds 4]   (a GIF or an MP4 of the best weights)
 sb3-hopper zoo train --algo reinforce --env Hopper-v4 ...   (rl_zoo3's own loop, the `zoo` extra)
 """
 
@@ -28,6 +29,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_hopper import registry
 from sb3_hopper.callbacks import EVAL_ENVS
 from sb3_hopper.callbacks.auc_eval import same_space
+from sb3_hopper.common import video
 from sb3_hopper.common.config import ConfigError, check_trusted
 from sb3_hopper.common.extras import require
 from sb3_hopper.common.files import write_atomically
@@ -80,6 +82,13 @@ def _scalar(text: str) -> Any:
         return text
 
 
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    return value
+
+
 def _seed(text: str) -> int:
     value = int(text)
     if not 0 <= value < 2**32:
@@ -118,7 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sb3-hopper", description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--debug", action="store_true", help="show the full traceback of a failure")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,reproduce,table,plot,zoo}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,record,reproduce,table,plot,zoo}")
 
     train = commands.add_parser("train", help="train from a config entry, evaluating periodically")
     train.add_argument("algo", type=_algo_name, metavar="ALGO", help=f"one of: {', '.join(registry.CONFIG_NAMES)}")
@@ -172,6 +181,45 @@ def build_parser() -> argparse.ArgumentParser:
         "--trust", type=_package, nargs="+", default=[], metavar="PACKAGE",
         help="as train's --trust: the packages the run's env_wrapper / callback need (never read from the run folder)",
     )  # fmt: skip
+
+    record = commands.add_parser("record", help="render deterministic episodes of a saved model into a GIF or an MP4")
+    record.add_argument(
+        "path",
+        type=Path,
+        metavar="RUN",
+        help="run folder of `train` or `reproduce` (its best weights), or a model .zip in one",
+    )
+    record.add_argument(
+        "--out", type=Path, default=None,
+        help="the file, a GIF or an MP4 by its suffix .gif / .mp4 (default: RUN/video.gif, in the model's folder)",
+    )  # fmt: skip
+    record.add_argument("--force", action="store_true", help="overwrite --out where it exists (default: refuse)")
+    record.add_argument("--episodes", type=_positive_int, default=1, help="episodes (default: 1)")
+    bound = record.add_mutually_exclusive_group()
+    bound.add_argument(
+        "--max-steps",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="stop after N env steps in all (default: the episodes' end)",
+    )
+    bound.add_argument(
+        "--seconds",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds of simulated time (S x render_fps steps)",
+    )
+    record.add_argument(
+        "--fps", type=_positive_float, default=None,
+        help="frames a second, every round(render_fps / FPS)-th step kept so the file plays in real time (default: the "
+        "env's render_fps, a frame a step; a GIF's frame time is whole centiseconds, 2 at least: Hopper's GIF has 25)",
+    )  # fmt: skip
+    record.add_argument("--width", type=_positive_int, default=320, help="frame width in pixels (default: 320)")
+    record.add_argument("--height", type=_positive_int, default=240, help="frame height in pixels (default: 240)")
+    record.add_argument("--seed", type=_seed, default=0, help="env seed (default: 0)")
+    record.add_argument("--device", type=_device, default="cpu", help="torch device (default: cpu)")
+    record.add_argument("--trust", type=_package, nargs="+", default=[], metavar="PACKAGE", help="as evaluate's --trust")
 
     reproduce = commands.add_parser("reproduce", help="the report's protocol over rows x seeds: table and figure")
     reproduce.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
@@ -290,14 +338,16 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     return {**result, "run_dir": str(run_dir)}
 
 
-def _load_run(path: Path, device: str, trusted: Sequence[str] = ()) -> tuple[Any, ZooEntry, RunOptions, Path]:
-    model_path = path if path.suffix == ".zip" else path / "model.zip"
+def _load_run(
+    path: Path, device: str, trusted: Sequence[str] = (), model_name: str = "model.zip"
+) -> tuple[Any, ZooEntry, RunOptions, Path]:
+    model_path = path if path.suffix == ".zip" else path / model_name
     run_dir = model_path.parent
     if not model_path.is_file():
         raise ConfigError(f"no model at {str(model_path)!r}: give a run folder of `sb3-hopper train` or its model .zip")
     config_file = run_dir / "config.yml"
     if not config_file.is_file():
-        raise ConfigError(f"{str(config_file)!r} is missing: `evaluate` needs the config.yml that `train` writes")
+        raise ConfigError(f"{str(config_file)!r} is missing: a saved model is read with the config.yml that `train` writes")
     try:
         config = yaml.safe_load(config_file.read_text())
         hyperparams = {key: value for key, value in config["hyperparams"].items() if key != "n_timesteps"}
@@ -323,19 +373,30 @@ def _load_run(path: Path, device: str, trusted: Sequence[str] = ()) -> tuple[Any
     return model, entry, options, run_dir
 
 
+def _statistics(model_path: Path) -> Path:
+    """The VecNormalize statistics saved with the weights of ``model_path`` (AUCEvalCallback saves the best weights'
+    beside them as ``best_model_vecnormalize.pkl``; a run's final weights have ``vecnormalize.pkl``)."""
+    name = "best_model_vecnormalize.pkl" if model_path.name == "best_model.zip" else "vecnormalize.pkl"
+    return model_path.parent / name
+
+
+def _frozen_env(entry: ZooEntry, options: RunOptions, statistics: Path, seed: int) -> VecEnv:
+    """One evaluation env of ``entry``: ``VecNormalize`` with the saved ``statistics`` where that file exists, frozen."""
+    if statistics.is_file():
+        raw = entry.make_env(seed, n_envs=1, normalize=False, options=options)
+        normalized = VecNormalize.load(str(statistics), raw)
+        normalized.training, normalized.norm_reward = False, False
+        return normalized
+    return entry.make_env(seed, n_envs=1, training=False, options=options)
+
+
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """``sb3-hopper evaluate``: mean and std of the return of a saved model, per seed and overall."""
     model, entry, options, run_dir = _load_run(args.path, args.device, args.trust)
+    statistics = _statistics(args.path if args.path.suffix == ".zip" else run_dir / "model.zip")
     per_seed = {}
     for seed in args.seeds:
-        env: VecEnv
-        if (run_dir / "vecnormalize.pkl").is_file():
-            raw = entry.make_env(seed, n_envs=1, normalize=False, options=options)
-            normalized = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), raw)
-            normalized.training, normalized.norm_reward = False, False
-            env = normalized
-        else:
-            env = entry.make_env(seed, n_envs=1, training=False, options=options)
+        env = _frozen_env(entry, options, statistics, seed)
         per_seed[seed] = _evaluate(model, env, args.episodes, deterministic=not args.stochastic)
     rewards = [reward for seed_rewards in per_seed.values() for reward in seed_rewards]
     return {
@@ -346,6 +407,53 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
         "mean_reward": float(np.mean(rewards)),
         "std_reward": float(np.std(rewards)),
         "per_seed": {seed: (float(np.mean(values)), float(np.std(values))) for seed, values in per_seed.items()},
+    }
+
+
+def record(args: argparse.Namespace) -> dict[str, Any]:
+    """
+    ``sb3-hopper record``: deterministic episodes of a saved model (a run folder's best weights, ``best_model.zip``,
+    else its final ones) rendered offscreen into a GIF or an MP4, loaded as ``evaluate`` loads it; the file is written
+    whole or not at all. Everything that can be checked is checked before the first episode.
+    """
+    folder = args.path.parent if args.path.suffix == ".zip" else args.path
+    out = args.out if args.out is not None else folder / "video.gif"
+    video.check_writer(out, args.width, args.height)
+    if out.exists() and not args.force:
+        raise ConfigError(f"{str(out)!r} exists: give another --out, or --force to overwrite it")
+    video.offscreen_gl(args.width, args.height)  # before the first MuJoCo env is built (video's docstring says why)
+    name = "best_model.zip" if (args.path / "best_model.zip").is_file() else "model.zip"
+    model, entry, options, run_dir = _load_run(args.path, args.device, args.trust, name)
+    model_path = args.path if args.path.suffix == ".zip" else run_dir / name
+    if not video.is_mujoco(entry.env_id):
+        raise ConfigError(f"`record` renders MuJoCo envs offscreen: {entry.env_id} is not one")
+    statistics = _statistics(model_path)
+    rendering = dataclasses.replace(
+        entry, env_kwargs={**entry.env_kwargs, "render_mode": "rgb_array", "width": args.width, "height": args.height}
+    )
+    # In this process whatever the run's backend: EnvPool renders nothing, and one env needs no subprocess
+    env = _frozen_env(rendering, dataclasses.replace(options, vec_env="dummy", num_threads=None), statistics, args.seed)
+    recordings: list[video.Recording] = []
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_atomically(
+            out,
+            lambda path: recordings.append(
+                video.record(model, env, path, args.episodes, args.max_steps, args.seconds, args.fps)
+            ),
+        )
+    finally:
+        env.close()  # frees the renderer's OpenGL context before the interpreter's exit would
+    (recording,) = recordings
+    return {
+        "out": str(out),
+        "model": str(model_path),
+        "algo": entry.algo,
+        "env": entry.env_id,
+        "width": args.width,
+        "height": args.height,
+        "bytes": out.stat().st_size,
+        **dataclasses.asdict(recording),
     }
 
 
@@ -541,6 +649,15 @@ def _run_command(args: argparse.Namespace) -> int:
             f"{result['train_seconds']} s ({result['fps']} steps/s); {result['weights']} weights evaluated over "
             f"{result['final_episodes']} episodes: {result['performance']:.1f} +/- {result['performance_std']:.1f}; "
             f"run saved in {result['run_dir']}"
+        )
+    elif args.command == "record":
+        result = record(args)
+        returns = ", ".join(f"{value:.1f}" for value in result["returns"])
+        cut = f" (the last cut after {result['steps']} steps in all)" if result["cut"] else ""
+        print(
+            f"wrote {result['out']}: {result['frames']} frames of {result['width']}x{result['height']} at "
+            f"{result['fps']:g} fps, {result['bytes']} bytes; {result['algo']} on {result['env']} "
+            f"({Path(result['model']).name}), returns {returns}{cut}"
         )
     else:
         result = evaluate(args)

@@ -2,12 +2,13 @@
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from sb3_hopper import OneStepActorCritic, Reinforce
+from sb3_hopper import OneStepActorCritic, Reinforce, cli
 from sb3_hopper.cli import RUN_FILES, main
 from sb3_hopper.zoo import INSTALL_HINT
 
@@ -33,6 +34,20 @@ def test_train_on_hopper_writes_every_file_and_evaluate_reads_them(tmp_path, cap
     out = capsys.readouterr().out
     assert "seed 0:" in out and "seed 1:" in out and "over 4 episodes" in out
     assert main(["evaluate", str(run_dir / "best_model.zip"), "--episodes", "1"]) == 0
+
+
+def test_evaluate_reads_the_statistics_saved_with_the_weights(tmp_path, monkeypatch):
+    args = ["train", "gae_reinforce", "--env", "Hopper-v4", "--timesteps", "600", "--eval-freq", "300"]
+    args += ["--eval-episodes", "1", "--final-eval-episodes", "1", "--log-dir", str(tmp_path), "--verbose", "0"]
+    assert main([*args, "-p", "normalize=True", "n_critic_updates=1"]) == 0
+    run_dir = tmp_path / "gae_reinforce_Hopper-v4_seed0"
+    loaded = []
+    load = cli.VecNormalize.load
+    monkeypatch.setattr(cli.VecNormalize, "load", lambda path, venv: loaded.append(Path(path).name) or load(path, venv))
+    # The best weights with their own statistics, the final weights with the run's last ones
+    assert main(["evaluate", str(run_dir / "best_model.zip"), "--episodes", "1", "--seeds", "0"]) == 0
+    assert main(["evaluate", str(run_dir), "--episodes", "1", "--seeds", "0"]) == 0
+    assert loaded == ["best_model_vecnormalize.pkl", "vecnormalize.pkl"]
 
 
 def test_train_and_evaluate_on_envpool(tmp_path, capsys):
