@@ -11,14 +11,16 @@ import contextlib
 import dataclasses
 import importlib.util
 import os
+import re
 import signal
 import sys
 import tempfile
 import threading
 import traceback
+import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import torch as th
@@ -296,6 +298,23 @@ def _evaluate(model: Any, env: VecEnv, episodes: int, deterministic: bool = True
     return [float(reward) for reward in rewards]  # type: ignore[union-attr]
 
 
+def is_terminal(stream: IO[str] | None) -> bool:
+    """Whether ``stream`` is a terminal (False for a file, a pipe, a closed stream, or none)."""
+    try:
+        return stream is not None and stream.isatty()
+    except (AttributeError, ValueError, OSError):  # no isatty, closed, detached
+        return False
+
+
+def use_progress_bar(stream: IO[str] | None, hidden: bool = False) -> bool:
+    """
+    Whether `train` shows SB3's progress bar, which rich draws on ``stream`` (sys.stdout): only on a terminal, where
+    it gives the ETA (into a file rich writes a single line at the end), not with ``--no-progress-bar`` (``hidden``),
+    and only with tqdm and rich (the `experiments` extra), without which SB3's ``ProgressBarCallback`` raises.
+    """
+    return not hidden and is_terminal(stream) and all(importlib.util.find_spec(name) for name in ("tqdm", "rich"))
+
+
 def train(args: argparse.Namespace) -> dict[str, Any]:
     """``sb3-hopper train``: one run (:func:`sb3_hopper.run.run`) into a fresh folder of ``--log-dir``; return its result."""
     overrides = dict(args.hyperparams)
@@ -325,7 +344,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     )
     run_dir = args.run_dir = _new_run_dir(args.log_dir, f"{args.algo}_{args.env}_seed{args.seed}")
     formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
-    progress_bar = not args.no_progress_bar and all(importlib.util.find_spec(name) for name in ("tqdm", "rich"))
+    progress_bar = use_progress_bar(sys.stdout, hidden=args.no_progress_bar)
     log_formats = formats if args.verbose > 0 else formats[1:]
     try:
         result = run(spec, run_dir, verbose=args.verbose, log_formats=log_formats, progress_bar=progress_bar)
@@ -605,6 +624,40 @@ def _stop_signals_interrupt() -> Iterator[None]:
             signal.signal(signum, handler)
 
 
+# An ANSI escape sequence: CSI (colours, cursor moves) or a two-character escape
+_ANSI_ESCAPE = re.compile(r"\x1b(?:\[[0-?]*[ -/]*[@-~]|[@-Z\\-_])")
+
+
+@contextlib.contextmanager
+def _plain_warnings() -> Iterator[None]:
+    """
+    While a command runs, each distinct warning (category and text) is shown once, and, where its stream (stderr) is
+    no terminal, without ANSI escape sequences (gymnasium colours its ``WARN:`` yellow). Python's own "once" forgets
+    what it showed whenever the warning filters change (importing sympy does, and starting a subprocess, in the middle
+    of a run), so gymnasium's "Hopper-v4 is out of date" came once for each env made. ``warnings.showwarning`` is put
+    back after.
+    """
+    show = warnings.showwarning
+    shown: set[tuple[type[Warning], str]] = set()
+
+    def showwarning(
+        message: Warning | str, category: type[Warning], filename: str, lineno: int, file: Any = None, line: Any = None
+    ) -> None:
+        text = str(message)
+        if (category, text) in shown:
+            return
+        shown.add((category, text))
+        if "\x1b" in text and not is_terminal(sys.stderr if file is None else file):
+            message = _ANSI_ESCAPE.sub("", text)
+        show(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = showwarning
+    try:
+        yield
+    finally:
+        warnings.showwarning = show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """
     The console script: parse ``argv`` (default: the command line), run the subcommand, return the exit status:
@@ -615,7 +668,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with _stop_signals_interrupt():
+        with _stop_signals_interrupt(), _plain_warnings():
             return _run_command(args)
     except KeyboardInterrupt as interrupt:
         signum = getattr(interrupt, "signum", signal.SIGINT)

@@ -1,7 +1,12 @@
 """The `sb3-hopper` command: train, evaluate, errors."""
 
+import importlib.util
+import io
 import json
+import re
+import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -133,3 +138,61 @@ def test_a_budget_shorter_than_the_evaluation_period_scores_the_final_weights(tm
     result = json.loads((tmp_path / "gae_reinforce_Hopper-v4_seed0" / "result.json").read_text())
     assert result["weights"] == "final" and result["evaluations"] == 0 and result["auc"] is None
     assert "final weights evaluated over 2 episodes" in capsys.readouterr().out
+
+
+def test_train_into_a_file_writes_plain_lines(tmp_path):
+    # As `sb3-hopper train ... > log.txt 2>&1`: no progress bar, no colour, no carriage return; a line per evaluation
+    argv = ["train", "gae_reinforce_tuned", "--env", "Hopper-v4", "--timesteps", "600", "--eval-freq", "300",
+            "--eval-episodes", "1", "--final-eval-episodes", "1", "--log-dir", str(tmp_path),
+            "-p", "n_critic_updates=1"]  # fmt: skip
+    with (tmp_path / "log.txt").open("w") as log:
+        subprocess.run([sys.executable, "-m", "sb3_hopper.cli", *argv], stdout=log, stderr=subprocess.STDOUT, check=True)
+    out = (tmp_path / "log.txt").read_text()
+    assert "\x1b" not in out
+    assert "\r" not in out
+    assert "it/s" not in out  # rich's bar, drawn into a file, is one line at the end, "100% ... 768/600 [ ... it/s ]"
+    assert len(re.findall(r"^Eval num_timesteps=\d+, episode_reward=", out, flags=re.MULTILINE)) == 2
+    assert re.search(r"evaluated over 1 episodes: -?[\d.]+ \+/- [\d.]+; run saved in ", out)
+    # gymnasium's deprecation, once although each env made warns (Python forgets its "once" when filters change)
+    assert out.count("The environment Hopper-v4 is out of date") == 1 and "WARN: The environment" in out
+
+
+class _Stream(io.StringIO):
+    """A text stream that is a terminal or not."""
+
+    def __init__(self, terminal: bool) -> None:
+        super().__init__()
+        self.terminal = terminal
+
+    def isatty(self) -> bool:
+        return self.terminal
+
+
+def test_the_progress_bar_on_a_terminal_only(monkeypatch):
+    closed = io.StringIO()
+    closed.close()
+    for stream in (_Stream(False), io.StringIO(), closed, None):
+        assert not cli.use_progress_bar(stream)
+    assert not cli.use_progress_bar(_Stream(True), hidden=True)  # --no-progress-bar
+    extras = importlib.util.find_spec("tqdm") and importlib.util.find_spec("rich")
+    assert cli.use_progress_bar(_Stream(True)) == bool(extras)
+    # The base install (no `experiments` extra): no bar, where SB3's ProgressBarCallback would raise ImportError
+    monkeypatch.setitem(sys.modules, "rich", None)
+    assert not cli.use_progress_bar(_Stream(True))
+
+
+@pytest.mark.parametrize("terminal", [False, True])
+def test_a_warning_once_and_without_colour_off_a_terminal(terminal, monkeypatch):
+    monkeypatch.setattr(sys, "stderr", _Stream(terminal))
+    shown = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = lambda message, *args, **kwargs: shown.append(str(message))
+        before = warnings.showwarning
+        with cli._plain_warnings():
+            for _ in range(3):
+                warnings.warn("\x1b[33mWARN: v4 is out of date\x1b[0m", DeprecationWarning, stacklevel=1)
+            warnings.warn("another", UserWarning, stacklevel=1)
+        assert warnings.showwarning is before  # nothing leaks out of the command
+    coloured = "\x1b[33mWARN: v4 is out of date\x1b[0m"
+    assert shown == [coloured if terminal else "WARN: v4 is out of date", "another"]
