@@ -180,10 +180,15 @@ TASK: dict[str, dict[str, dict[str, Any]]] = {
         # evaluations while the std stays near 0.7-0.8 and the action means sit near the bounds; rl_zoo3's PPO
         # starts these tasks at std exp(-2). A smaller initial std, the mean still squashed
         "initial std exp(-1) = 0.37": {"policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True)"},
-        # Its updates are small (KL ~1e-4 an update): twice the rollout (16 envs x 32 steps, 512 transitions an
-        # update), or three times the step size
-        "16 envs x 32 steps (512 transitions an update)": {"n_envs": 16},
+        # Its updates are small (KL ~1e-4 an update, ~3900 updates in 1M steps, where SB3's A2C with rl_zoo3's
+        # MuJoCo entry makes 200,000): four times the updates (8 envs x 8 steps, 64 transitions each), or three
+        # times the step size
+        "8 envs x 8 steps (4x the updates)": {"n_steps": 8},
         "learning rates lin_3e-3": {"learning_rate": "lin_3e-3", "critic_learning_rate": "lin_3e-3"},
+        # Walker2d with Hopper's entry (seed 0): best 2732 at 400k steps, final 733; the std stays near 0.9 and the
+        # action means near the bounds (|mean| ~0.9) to the end, so the deterministic policy that is evaluated is
+        # far from the sampled one that is trained. rl_zoo3's PPO starts at exp(-2)
+        "initial std exp(-2) = 0.14": {"policy_kwargs": "dict(log_std_init=-2.0, squash_mean=True)"},
     },
     "reinforce_tuned": {
         "initial std exp(-1) = 0.37": {"policy_kwargs": "dict(log_std_init=-1.0)"},
@@ -193,11 +198,14 @@ TASK: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
-def stability_variants(tuned: str, screen: dict[str, dict[str, dict[str, Any]]] = STABILITY) -> dict[str, Variant]:
-    """The ``tuned`` entry as it is, and each candidate fix of ``screen`` (default :data:`STABILITY`) on top of it alone."""
-    table: dict[str, Variant] = {"tuned": ("the tuned entry", tuned, {})}
+def stability_variants(
+    tuned: str, screen: dict[str, dict[str, dict[str, Any]]] = STABILITY, base: str = "the tuned entry"
+) -> dict[str, Variant]:
+    """The ``tuned`` entry as it is (described as ``base``), and each candidate fix of ``screen`` (default
+    :data:`STABILITY`) on top of it alone."""
+    table: dict[str, Variant] = {"tuned": (base, tuned, {})}
     for index, (change, overrides) in enumerate(screen.get(tuned, {}).items()):
-        table[f"fix{index}"] = (f"tuned + {change}", tuned, overrides)
+        table[f"fix{index}"] = (f"{'tuned' if base == 'the tuned entry' else base} + {change}", tuned, overrides)
     return table
 
 
@@ -242,8 +250,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--diagnostics-freq", type=int, default=0, help="measure an update every N steps (0: none)")
     args = parser.parse_args(argv)
 
-    screens = {"stability": STABILITY, "task": TASK}
-    table = variants(args.tuned) if args.screen == "ablation" else stability_variants(args.tuned, screens[args.screen])
+    if args.screen == "ablation":
+        table = variants(args.tuned)
+    elif args.screen == "stability":
+        table = stability_variants(args.tuned)
+    else:  # the task's entry (the folder name "tuned") starts as Hopper's
+        table = stability_variants(args.tuned, TASK, base="the task's entry (Hopper's)")
     chosen = {name: table[name] for name in (args.only or table)}
     base = Protocol(
         env_id=args.env,
