@@ -147,3 +147,19 @@ def test_an_eval_env_of_other_spaces_fails_at_the_start_of_training():
     with pytest.raises(ValueError, match=r"eval_env's observation space Box.* is not the model's Box"):
         model.learn(10, callback=callback)
     assert model.num_timesteps == 0
+
+
+def test_each_evaluation_line_says_the_time_elapsed_and_the_eta(capsys, monkeypatch):
+    import sb3_hopper.callbacks.auc_eval as auc_eval
+
+    clock = iter(range(0, 10_000, 10))  # every perf_counter() call 10 s later: an ETA of known arithmetic
+    monkeypatch.setattr(auc_eval.time, "perf_counter", lambda: float(next(clock)))
+    callback = AUCEvalCallback(TargetEnv(), eval_freq=100, n_eval_episodes=1, eval_at_start=False, verbose=1, warn=False)
+    model = Reinforce("MlpPolicy", make_vec_env(TargetEnv), n_steps=10, n_critic_updates=1, seed=0)
+    model.learn(400, callback=callback)
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("Eval num_timesteps=")]
+    assert len(lines) == 4
+    # At 100 of 400 steps, 30 s after the start (the clock read at the start, around the evaluation, then for the
+    # line): three times that to go
+    assert lines[0].endswith(", 30s elapsed, ETA 1m30s")
+    assert lines[-1].endswith("s elapsed")  # the budget spent: no ETA

@@ -63,6 +63,16 @@ def same_space(space: spaces.Space, other: spaces.Space) -> bool:
 PROBE_SIZE = 8
 
 
+def _clock(seconds: float) -> str:
+    """A duration as ``45s``, ``8m20s`` or ``1h02m``."""
+    seconds = round(seconds)
+    if seconds < 60:
+        return f"{seconds}s"
+    if seconds < 3600:
+        return f"{seconds // 60}m{seconds % 60:02d}s"
+    return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m"
+
+
 class AUCEvalCallback(EvalCallback):
     """
     SB3's ``EvalCallback``, counting **environment timesteps** and keeping the whole learning curve.
@@ -153,6 +163,7 @@ class AUCEvalCallback(EvalCallback):
         self.ep_lengths: list[list[int]] = []
         self._next_eval = eval_freq
         self.eval_seconds = 0.0  # wall-clock time spent in evaluations
+        self._started: tuple[float, int] | None = None  # when learn() started, and at which timestep
         # (observations, deterministic actions) of the best model when it was saved; None before, or for an
         # observation space other than a Box
         self.best_probe: tuple[np.ndarray, np.ndarray] | None = None
@@ -178,6 +189,7 @@ class AUCEvalCallback(EvalCallback):
         self._next_eval = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
 
     def _on_training_start(self) -> None:
+        self._started = (time.perf_counter(), self.num_timesteps)
         if self.eval_at_start and not self.timesteps:
             self._evaluate()
 
@@ -187,6 +199,19 @@ class AUCEvalCallback(EvalCallback):
         # The next multiple of eval_freq after this step
         self._next_eval = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
         return self._evaluate()
+
+    def _progress(self) -> str:
+        """``", 1m05s elapsed, ETA 8m20s"`` since learn() started, the ETA from the rate so far (a plain line: the run's
+        progress in a log file too, where no progress bar is drawn); empty outside learn()."""
+        if self._started is None:
+            return ""
+        start, first = self._started
+        elapsed = time.perf_counter() - start
+        total = int(getattr(self.model, "_total_timesteps", 0))
+        done = self.num_timesteps - first
+        if done <= 0 or total <= self.num_timesteps:
+            return f", {_clock(elapsed)} elapsed"
+        return f", {_clock(elapsed)} elapsed, ETA {_clock(elapsed * (total - self.num_timesteps) / done)}"
 
     def _evaluate(self) -> bool:
         if self.model.get_vec_normalize_env() is not None:
@@ -216,7 +241,7 @@ class AUCEvalCallback(EvalCallback):
 
         if self.verbose >= 1:
             print(f"Eval num_timesteps={self.num_timesteps}, episode_reward={mean_reward:.2f} +/- {std_reward:.2f}, "
-                  f"auc_normalized={auc_normalized:.2f}")  # fmt: skip
+                  f"auc_normalized={auc_normalized:.2f}{self._progress()}")  # fmt: skip
         self.logger.record("eval/mean_reward", mean_reward)
         self.logger.record("eval/std_reward", std_reward)
         self.logger.record("eval/mean_ep_length", float(np.mean(episode_lengths)))
