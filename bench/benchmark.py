@@ -9,12 +9,12 @@ check rows come from ``docs/results/benchmark_1m/ENV-v5``.
 """
 
 import argparse
-import re
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from report_table import write_between
 
 from sb3_hopper import registry
 from sb3_hopper.experiments.report import KEPT, load_runs, row_label, write_plot, write_table
@@ -193,11 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     lines += hopper_section()
     page = "\n".join(lines)
     (ROOT / PAGE).write_text(page)
-    text = readme_table(found)
-    readme = args.readme.read_text()
-    if BEGIN in readme and END in readme:
-        pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.DOTALL)
-        args.readme.write_text(pattern.sub(lambda _: f"{BEGIN}\n{text}{END}", readme))
+    write_between(args.readme, BEGIN, END, readme_table(found))
     print(page)
     return 0
 

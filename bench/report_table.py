@@ -119,16 +119,21 @@ def table() -> str:
     return "\n".join(lines) + "\n"
 
 
+def write_between(readme: Path, begin: str, end: str, text: str) -> None:
+    """Put ``text`` between the ``begin`` and ``end`` markers of ``readme`` (left as it is without them)."""
+    content = readme.read_text()
+    if begin in content and end in content:
+        pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.DOTALL)
+        readme.write_text(pattern.sub(lambda _: f"{begin}\n{text}{end}", content))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
     args = parser.parse_args(argv)
     text = table()
     (RESULTS / "report_table.md").write_text(text)
-    readme = args.readme.read_text()
-    if BEGIN in readme and END in readme:
-        pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.DOTALL)
-        args.readme.write_text(pattern.sub(lambda _: f"{BEGIN}\n{text}{END}", readme))
+    write_between(args.readme, BEGIN, END, text)
     print(text)
     return 0
 
