@@ -189,6 +189,12 @@ TASK: dict[str, dict[str, dict[str, Any]]] = {
         # action means near the bounds (|mean| ~0.9) to the end, so the deterministic policy that is evaluated is
         # far from the sampled one that is trained. rl_zoo3's PPO starts at exp(-2)
         "initial std exp(-2) = 0.14": {"policy_kwargs": "dict(log_std_init=-2.0, squash_mean=True)"},
+        # Initial std exp(-1) (fix0) is the best of the three on both tasks, but Walker2d still falls from its peaks
+        # (2837 at 550k steps, final 1381), and its state-dependent std reaches 2-4.7 in some states late in the run
+        # while its median stays 0.34: the std one parameter vector, as SB3's A2C/PPO have it
+        "initial std exp(-1), state-independent": {
+            "policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True, state_dependent_std=False)"
+        },
     },
     "reinforce_tuned": {
         "initial std exp(-1) = 0.37": {"policy_kwargs": "dict(log_std_init=-1.0)"},
