@@ -53,11 +53,19 @@ Hopper-v4: &tuned
 
 Hopper-v5: *tuned
 
-# The other tasks (issue 27): Hopper's entry, the starting point of each task's screen
-# (bench/ablation.py --screen task); an entry of a task's own replaces its line once its screen has run.
-Walker2d-v4: *tuned
-Walker2d-v5: *tuned
-HalfCheetah-v4: *tuned
-HalfCheetah-v5: *tuned
-Ant-v4: *tuned
-Ant-v5: *tuned
+# The other tasks (issue 27): Hopper's entry, the start of each task's screen (docs/results/screen_1m, made by
+# bench/ablation.py --screen task; its README has the command), with the one change the screens adopted, the same
+# on the three tasks: the other keys are Hopper's, unscreened there. The v5 ids reuse the v4 entries.
+Walker2d-v4: &tasks
+  <<: *tuned
+  # Initial std exp(-1) = 0.37 (Hopper's: 1). With std 1 the std stays near 0.7-0.9 to the end of a 1M run, the
+  # action means near the bounds, and the deterministic policy that is evaluated is far from the sampled one that
+  # is trained. Seed 0 at 1M, best weights (final): Walker2d-v4 2880 (1381) against Hopper's entry's 2732 (733),
+  # HalfCheetah-v4 5302 (4051) against 1073 (1064), Ant-v4 4612 (4497) against 1089 (159: the standing start, the
+  # ant then falls). exp(-2) = 0.14 keeps what it learns but learns less (Walker2d-v4 1368, HalfCheetah-v4 4067).
+  policy_kwargs: "dict(log_std_init=-1.0, squash_mean=True)"
+Walker2d-v5: *tasks
+HalfCheetah-v4: *tasks
+HalfCheetah-v5: *tasks
+Ant-v4: *tasks
+Ant-v5: *tasks
