@@ -27,11 +27,17 @@ Hopper-v4: &tuned
 
 Hopper-v5: *tuned
 
-# The other tasks (issue 27): Hopper's entry, the starting point of each task's screen
-# (bench/ablation.py --screen task); an entry of a task's own replaces its line once its screen has run.
-Walker2d-v4: *tuned
-Walker2d-v5: *tuned
-HalfCheetah-v4: *tuned
-HalfCheetah-v5: *tuned
-Ant-v4: *tuned
-Ant-v5: *tuned
+# The other tasks (issue 27): Hopper's entry, the start of each task's screen (docs/results/screen_1m, made by
+# bench/ablation.py --screen task; its README has the command), with the one change the screens adopted, the same
+# on the three tasks and the same as the GAE entry's: the other keys are Hopper's, unscreened there. Still
+# REINFORCE: complete episodes of one env. The v5 ids reuse the v4 entries.
+Walker2d-v4: &tasks
+  <<: *tuned
+  # Initial std exp(-1) = 0.37 (Hopper's entry: the class's default, 1). Seed 0 at 1M, best weights (final):
+  # Walker2d-v4 3252 (1622) against Hopper's entry's 660 (584), HalfCheetah-v4 2641 (2405) against 844 (778).
+  policy_kwargs: "dict(log_std_init=-1.0)"
+Walker2d-v5: *tasks
+HalfCheetah-v4: *tasks
+HalfCheetah-v5: *tasks
+Ant-v4: *tasks
+Ant-v5: *tasks
