@@ -34,7 +34,8 @@ Hopper-v5: *tuned
 Walker2d-v4: &tasks
   <<: *tuned
   # Initial std exp(-1) = 0.37 (Hopper's entry: the class's default, 1). Seed 0 at 1M, best weights (final):
-  # Walker2d-v4 3252 (1622) against Hopper's entry's 660 (584), HalfCheetah-v4 2641 (2405) against 844 (778).
+  # Walker2d-v4 3252 (1622) against Hopper's entry's 660 (584), HalfCheetah-v4 2641 (2405) against 844 (778),
+  # Ant-v4 1580 (1105; Hopper's entry not run there: the GAE entry's std 1 stood, then fell).
   policy_kwargs: "dict(log_std_init=-1.0)"
 Walker2d-v5: *tasks
 HalfCheetah-v4: *tasks
