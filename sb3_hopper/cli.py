@@ -220,6 +220,12 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--width", type=_positive_int, default=320, help="frame width in pixels (default: 320)")
     record.add_argument("--height", type=_positive_int, default=240, help="frame height in pixels (default: 240)")
     record.add_argument("--seed", type=_seed, default=0, help="env seed (default: 0)")
+    record.add_argument(
+        "--camera", default="track",
+        help="the model's camera to render from (default: track, the camera of gymnasium's MuJoCo locomotion models "
+        "that follows the body; gymnasium's own default is a free camera that stays where the episode starts); free: "
+        "that free camera",
+    )  # fmt: skip
     record.add_argument("--device", type=_device, default="cpu", help="torch device (default: cpu)")
     record.add_argument("--trust", type=_package, nargs="+", default=[], metavar="PACKAGE", help="as evaluate's --trust")
 
@@ -447,8 +453,10 @@ def record(args: argparse.Namespace) -> dict[str, Any]:
     if not video.is_mujoco(entry.env_id):
         raise ConfigError(f"`record` renders MuJoCo envs offscreen: {entry.env_id} is not one")
     statistics = _statistics(model_path)
+    camera = {} if args.camera == "free" else {"camera_name": args.camera}
     rendering = dataclasses.replace(
-        entry, env_kwargs={**entry.env_kwargs, "render_mode": "rgb_array", "width": args.width, "height": args.height}
+        entry,
+        env_kwargs={**entry.env_kwargs, "render_mode": "rgb_array", "width": args.width, "height": args.height, **camera},
     )
     # In this process whatever the run's backend: EnvPool renders nothing, and one env needs no subprocess
     env = _frozen_env(rendering, dataclasses.replace(options, vec_env="dummy", num_threads=None), statistics, args.seed)

@@ -86,6 +86,19 @@ def test_a_gif_of_the_best_weights(gl, run_dir, tmp_path, capsys, monkeypatch):
     assert not [path.name for path in tmp_path.iterdir() if path.name != out.name]  # no temporary file left
 
 
+def test_the_camera_follows_the_body_unless_free(gl, run_dir, tmp_path, monkeypatch):
+    made = []
+    make = cli.ZooEntry.make_env
+    monkeypatch.setattr(cli.ZooEntry, "make_env", lambda entry, *a, **k: made.append(entry.env_kwargs) or make(entry, *a, **k))
+    for camera in ("track", "free"):
+        argv = ["record", str(run_dir), "--out", str(tmp_path / f"{camera}.gif"), "--max-steps", "10", *SMALL]
+        assert cli.main([*argv, *(["--camera", camera] if camera != "track" else [])]) == 0
+    # gymnasium's default free camera stays where the episode starts; "track" is its models' camera on the body
+    assert made[-1].get("camera_name") is None and any(kwargs.get("camera_name") == "track" for kwargs in made)
+    track, free = (iio.imread(tmp_path / f"{camera}.gif", index=None) for camera in ("track", "free"))
+    assert not np.array_equal(track[0], free[0])
+
+
 def test_an_mp4_of_a_model_zip(gl, run_dir, tmp_path, capsys):
     pytest.importorskip("imageio_ffmpeg")
     import imageio.v2
