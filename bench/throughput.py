@@ -86,6 +86,12 @@ def groups(sac_steps: int) -> list[Group]:
         Group("gymnasium, SubprocVecEnv, 8 envs", 8, "subproc", None, [Case(a2c, A2C, {"n_steps": 256}), gae_1]),
         Group("EnvPool, 8 envs, 1 thread", 8, "envpool", 1, [Case(a2c, A2C, {"n_steps": 256}), gae_1]),
         Group("EnvPool, 8 envs, 2 threads", 8, "envpool", 2, [Case(a2c, A2C, {"n_steps": 256}), ppo, gae_1, gae_80]),
+        Group("gymnasium, DummyVecEnv, 16 envs", 16, "dummy", None, [
+            Case(a2c_every_step, A2C, {"n_steps": 1}),
+            # The tuned online entry's update (one_step_ac_online_tuned.yml), without its VecNormalize
+            Case("OneStepActorCritic online (16 envs x 1 step, max_grad_norm=0.5)", OneStepActorCritic,
+                 {"online": True, "max_grad_norm": 0.5}, baseline=a2c_every_step),
+        ]),
         Group("gymnasium, DummyVecEnv, 1 env", 1, "dummy", None, [
             Case(a2c_default, A2C),
             Case(a2c_every_step, A2C, {"n_steps": 1}, steps=-4),

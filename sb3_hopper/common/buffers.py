@@ -155,6 +155,12 @@ class PGRolloutBuffer(BaseBuffer):
         """
         n = self.pos
         last_values_np = last_values.cpu().numpy().reshape(self.n_envs).astype(np.float32)
+        if n == 1 and self.gae_lambda == 0.0 and self.critic_target == "lambda_return":
+            # A one-step rollout (the online actor-critic's every step): the TD error, without the general case's arrays
+            next_non_terminal_1 = 1.0 - dones.astype(np.float32)
+            self.advantages[0] = self.rewards[0] + self.gamma * last_values_np * next_non_terminal_1 - self.values[0]
+            self.returns[0] = self.advantages[0] + self.values[0]
+            return
         # next_non_terminal[t] is 0 where step t ended its episode (termination or truncation)
         next_non_terminal = np.empty((n, self.n_envs), dtype=np.float32)
         next_non_terminal[:-1] = 1.0 - self.episode_starts[1:n]
@@ -166,6 +172,11 @@ class PGRolloutBuffer(BaseBuffer):
         decay = self.gamma * self.gae_lambda * next_non_terminal
         monte_carlo = self.critic_target == "monte_carlo" and self.gae_lambda != 1.0
 
+        if self.gae_lambda == 0.0 and not monte_carlo:
+            # TD(0): the advantages are the TD errors, with no recursion (the online actor-critic's every step)
+            self.advantages[:n] = deltas
+            self.returns[:n] = deltas + self.values[:n]
+            return
         last_gae_lam = np.zeros(self.n_envs, dtype=np.float32)
         last_return = last_values_np
         for step in reversed(range(n)):

@@ -132,7 +132,7 @@ class NumpyGaussianActor:
 
     def valid(self) -> bool:
         """Whether the views still show the parameters (False once a parameter's storage was replaced)."""
-        return all(param.data_ptr() == pointer for param, pointer in zip(self._params, self._pointers, strict=True))
+        return [param.data_ptr() for param in self._params] == self._pointers
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         features = np.asarray(obs, dtype=np.float32).reshape(len(obs), -1)
@@ -143,7 +143,7 @@ class NumpyGaussianActor:
         if self._mean_bounds is not None:
             mean = self._mean_bounds[0] + self._mean_bounds[1] * np.tanh(mean)
         if isinstance(self._log_std, tuple):
-            std = np.exp(np.clip(features @ self._log_std[0] + self._log_std[1], self._low, self._high))
+            std = np.exp(np.minimum(np.maximum(features @ self._log_std[0] + self._log_std[1], self._low), self._high))
         else:
             std = np.exp(self._log_std)
         # torch.distributions.Normal(mean, std).sample() is mean + std * (a standard normal draw of torch's generator)

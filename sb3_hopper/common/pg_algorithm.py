@@ -16,6 +16,8 @@ from torch.nn import functional as F
 
 from sb3_hopper.common.buffers import CRITIC_TARGETS, CriticTarget, PGRolloutBuffer
 from sb3_hopper.common.checks import check_count, check_range, check_schedule, shown
+from sb3_hopper.common.numpy_actor import overridden
+from sb3_hopper.common.numpy_update import NumpyActorCriticUpdate
 from sb3_hopper.common.policies import PGActorCriticPolicy
 
 SelfPolicyGradientAlgorithm = TypeVar("SelfPolicyGradientAlgorithm", bound="PolicyGradientAlgorithm")
@@ -168,7 +170,11 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         # Index of the current step in each env's episode, for the gamma ** t factor
         self._episode_steps: np.ndarray | None = None
         # The critic's gradient norm before clipping at its last step (None: not clipped), for the logger
-        self._critic_grad_norm: th.Tensor | None = None
+        self._critic_grad_norm: th.Tensor | float | None = None
+        # One-step updates (n_steps=1, the online actor-critic) in NumPy where that provably equals torch's update
+        # (NumpyActorCriticUpdate.build); False: always torch's
+        self.numpy_update = True
+        self._numpy_engine: NumpyActorCriticUpdate | bool | None = None
 
         if not issubclass(self.policy_class, PGActorCriticPolicy):
             raise ValueError(
@@ -192,6 +198,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             )
         self._setup_lr_schedule()
         self.critic_lr_schedule = FloatSchedule(self.critic_learning_rate)
+        self._numpy_engine = None
         self.set_random_seed(self.seed)
 
         self.rollout_buffer = PGRolloutBuffer(
@@ -258,9 +265,16 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         batches = [rollout_buffer.observations_batch()] if step_values is None else []
         batches += [np.asarray(obs).reshape(1, *obs_shape) for _, _, obs in timeouts]
         batches.append(np.asarray(last_obs).reshape(self.n_envs, *obs_shape))
-        with th.no_grad():
-            values = self.policy.predict_values(obs_as_tensor(np.concatenate(batches), self.device)).flatten()  # type: ignore[arg-type]
-        values_np = values.cpu().numpy()
+        engine = self.numpy_engine() if step_values is None else None
+        if engine is not None:  # the observations cast to float32, as the policy's preprocessing casts a Box's
+            batch = np.concatenate(batches).reshape(-1, engine.obs_dim).astype(np.float32, copy=False)
+            # The rollout's rows are kept for the update's first critic step: V(s) and V(s') in one pass
+            values_np = engine.values(batch, keep=rollout_buffer.pos * self.n_envs)
+            values = th.from_numpy(values_np)
+        else:
+            with th.no_grad():
+                values = self.policy.predict_values(obs_as_tensor(np.concatenate(batches), self.device)).flatten()  # type: ignore[arg-type]
+            values_np = values.cpu().numpy()
         if step_values is None:
             n_steps = rollout_buffer.pos * self.n_envs
             rollout_buffer.set_values(values_np[:n_steps])
@@ -323,7 +337,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
                 actions = actions_tensor.cpu().numpy()
                 step_values.append(values)
             # Clip the actions to avoid out of bound error, as we sample from an unbounded Gaussian
-            clipped_actions = np.clip(actions, low, high) if low is not None else actions
+            # (np.minimum/np.maximum: np.clip's Python wrapper costs more than the two ufuncs on a small batch)
+            clipped_actions = actions if low is None else np.minimum(np.maximum(actions, low), high)  # type: ignore[arg-type]
             new_obs, rewards, dones, infos = env.step(clipped_actions)
             self.num_timesteps += env.num_envs
 
@@ -363,10 +378,28 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         callback.on_rollout_end()
         return True
 
-    def _check_finite(self, name: str, loss: th.Tensor) -> None:
-        if not bool(th.isfinite(loss)):
+    def numpy_engine(self) -> NumpyActorCriticUpdate | None:
+        """
+        The NumPy update of one-step rollouts (``n_steps=1``), or None where ``train`` takes torch's path.
+
+        Built at its first use where ``numpy_update`` is True and :meth:`NumpyActorCriticUpdate.build` finds the
+        stock policy and Adam optimizers, and ``fit_critic``, ``_optimizer_step`` and ``_check_finite`` are
+        this class's own; built again where a load or ``to()`` replaced the policy's tensors.
+        """
+        if not (self.numpy_update and self.n_steps == 1):
+            return None
+        engine = self._numpy_engine
+        if engine is None or (isinstance(engine, NumpyActorCriticUpdate) and not engine.valid()):
+            stock = not overridden(self, PolicyGradientAlgorithm, ("fit_critic", "_optimizer_step", "_check_finite"))
+            built = stock and NumpyActorCriticUpdate.build(self.policy, self.policy.optimizer, self.critic_optimizer)
+            engine = self._numpy_engine = built or False
+        return engine if isinstance(engine, NumpyActorCriticUpdate) else None
+
+    def _check_finite(self, name: str, loss: th.Tensor | float) -> None:
+        value = float(loss.detach()) if isinstance(loss, th.Tensor) else float(loss)
+        if not math.isfinite(value):
             raise NonFiniteLossError(
-                f"{name} is {loss.item()} at update {self._n_updates + 1} (timestep {self.num_timesteps}): "
+                f"{name} is {value} at update {self._n_updates + 1} (timestep {self.num_timesteps}): "
                 "training stopped before the parameters were updated with it"
             )
 
@@ -403,15 +436,20 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         """
         Update policy using the currently gathered rollout: one gradient step of the actor on the
         policy-gradient loss, then ``n_critic_updates`` full-batch steps of the critic on its MSE.
+        One-step rollouts take the NumPy path of the same update where it applies (:meth:`numpy_engine`).
         """
-        # Switch to train mode (this affects batch norm / dropout)
-        if not self.policy.training:
+        engine = self.numpy_engine()
+        # Switch to train mode (this affects batch norm / dropout; the NumPy path's stock modules have neither)
+        if engine is None and not self.policy.training:
             self.policy.set_training_mode(True)
         # Update optimizers learning rate
         self._update_learning_rate(self.policy.optimizer)
         critic_learning_rate = self.critic_lr_schedule(self._current_progress_remaining)
         update_learning_rate(self.critic_optimizer, critic_learning_rate)
         self.logger.record("train/critic_learning_rate", critic_learning_rate)
+        if engine is not None:
+            self._train_numpy(engine)
+            return
 
         data = self.rollout_buffer.get()
         actions = data.actions
@@ -440,23 +478,73 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
 
         value_losses = self.fit_critic(data.observations, data.returns)
 
+        std = None
+        if self.policy.state_dependent_std:
+            std = distribution.distribution.stddev.mean().item()  # type: ignore[union-attr]
+        elif hasattr(self.policy, "log_std"):
+            std = th.exp(self.policy.log_std).mean().item()
+        self._record_update(
+            policy_loss.item(),
+            entropy_loss.item(),
+            th.stack(value_losses).mean().item(),
+            std,
+            grad_norm,
+            data.old_values.cpu().numpy(),
+            data.returns.cpu().numpy(),
+        )
+
+    def _train_numpy(self, engine: NumpyActorCriticUpdate) -> None:
+        """``train`` on the rollout buffer's arrays through the NumPy update: the same losses, steps and logger keys."""
+        buffer = self.rollout_buffer
+        n = buffer.pos * self.n_envs
+        observations = buffer.observations[: buffer.pos].reshape(n, -1).astype(np.float32, copy=False)
+        actions = buffer.actions[: buffer.pos].reshape(n, -1).astype(np.float32, copy=False)
+        advantages = buffer.advantages[: buffer.pos].reshape(n)
+        returns = buffer.returns[: buffer.pos].reshape(n)
+        if self.normalize_advantage and n > 1:
+            advantages = (advantages - advantages.mean()) / (advantages.std(ddof=1) + 1e-8)
+        if self.discounted_policy_gradient:
+            episode_steps = buffer.episode_steps[: buffer.pos].reshape(n).astype(np.float32)
+            advantages = advantages * np.float32(self.gamma) ** episode_steps
+
+        policy_loss, entropy_loss, std = engine.actor_loss(observations, actions, advantages, self.ent_coef)
+        self._check_finite("policy_loss", policy_loss + self.ent_coef * entropy_loss)
+        grad_norm = engine.actor_step(self.max_grad_norm)
+
+        value_losses = []
+        for _ in range(self.n_critic_updates):
+            value_loss = engine.critic_loss(observations, returns)
+            self._check_finite("value_loss", value_loss)
+            self._critic_grad_norm = engine.critic_step(self.max_grad_norm)
+            value_losses.append(value_loss)
+        value_loss = sum(value_losses) / len(value_losses)
+        old_values = buffer.values[: buffer.pos].reshape(n)
+        self._record_update(policy_loss, entropy_loss, value_loss, std, grad_norm, old_values, returns)
+
+    def _record_update(
+        self,
+        policy_loss: float,
+        entropy_loss: float,
+        value_loss: float,
+        std: float | None,
+        grad_norm: th.Tensor | float | None,
+        old_values: np.ndarray,
+        returns: np.ndarray,
+    ) -> None:
+        """The logger's keys of an update (SB3's A2C's, and the critic's own)."""
         self._n_updates += 1
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        if len(data.returns) > 1:
-            self.logger.record(
-                "train/explained_variance", explained_variance(data.old_values.cpu().numpy(), data.returns.cpu().numpy())
-            )
-        self.logger.record("train/policy_loss", policy_loss.item())
-        self.logger.record("train/entropy_loss", entropy_loss.item())
-        self.logger.record("train/value_loss", th.stack(value_losses).mean().item())
-        if self.policy.state_dependent_std:
-            self.logger.record("train/std", distribution.distribution.stddev.mean().item())  # type: ignore[union-attr]
-        elif hasattr(self.policy, "log_std"):
-            self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
+        if len(returns) > 1:
+            self.logger.record("train/explained_variance", explained_variance(old_values, returns))
+        self.logger.record("train/policy_loss", policy_loss)
+        self.logger.record("train/entropy_loss", entropy_loss)
+        self.logger.record("train/value_loss", value_loss)
+        if std is not None:
+            self.logger.record("train/std", std)
         if grad_norm is not None:  # the norms before clipping, free where the gradients are clipped
-            self.logger.record("train/grad_norm", grad_norm.item())
+            self.logger.record("train/grad_norm", float(grad_norm))
             if self._critic_grad_norm is not None:  # the critic's last step of the update
-                self.logger.record("train/critic_grad_norm", self._critic_grad_norm.item())
+                self.logger.record("train/critic_grad_norm", float(self._critic_grad_norm))
 
     def learn(
         self: SelfPolicyGradientAlgorithm,
@@ -488,7 +576,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_critic_grad_norm"]
+        return [*super()._excluded_save_params(), "_critic_grad_norm", "_numpy_engine"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer", "critic_optimizer"], []
