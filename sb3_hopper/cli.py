@@ -246,6 +246,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--diagnostics-freq", type=_non_negative_int, default=None, metavar="N",
         help="measure an update every N steps into each on-policy run's diagnostics.csv (default: 0, none)",
     )  # fmt: skip
+    reproduce.add_argument(
+        "--checkpoint-freq", type=_non_negative_int, default=None, metavar="N",
+        help="checkpoint each run every N steps; a run stopped mid-way resumes from its last checkpoint at the next "
+        "call (default: 50000; 0: none)",
+    )  # fmt: skip
     reproduce.add_argument("--workers", type=_positive_int, default=None, help="parallel runs (default: the CPU count)")
     reproduce.add_argument("--vec-env", choices=VEC_ENVS, default=None, help="VecEnv backend (default: dummy)")
     reproduce.add_argument("--sac-backend", choices=tuple(BACKENDS), default=None, help="SAC engine (default: sb3)")
@@ -504,6 +509,7 @@ def _protocol(args: argparse.Namespace) -> Any:
         "vec_env",
         "sac_backend",
         "diagnostics_freq",
+        "checkpoint_freq",
     ):
         if getattr(args, key) is not None:
             changes[key] = getattr(args, key)

@@ -39,7 +39,9 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_hopper import registry
+from sb3_hopper.callbacks import checkpoint
 from sb3_hopper.callbacks.auc_eval import EVAL_ENVS, AUCEvalCallback
+from sb3_hopper.callbacks.checkpoint import RunCheckpoint
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_parameters
 from sb3_hopper.common.files import write_atomically
@@ -56,6 +58,7 @@ RESULT_KEYS = (
     "best_eval_mean", "auc", "auc_normalized", "evaluations", "versions",
     "threads",  # torch's intra-op threads, and XLA's flags on the SBX engine (None: JAX's own pool)
     "spec",  # what the run was made under (spec_record): reproduce reuses a run only when it matches
+    "resumed",  # where the run was resumed from a checkpoint: its timesteps, the time, the interruption (none: [])
 )  # fmt: skip
 _PACKAGES = ("sb3-hopper", "stable-baselines3", "torch", "gymnasium", "mujoco", "numpy")
 _SBX_PACKAGES = ("sbx-rl", "jax", "flax")
@@ -81,6 +84,8 @@ class RunSpec:
     :param log_interval: ``learn()``'s ``log_interval`` (None: the record's)
     :param diagnostics_freq: timesteps between measurements of an on-policy update into ``diagnostics.csv``
         (:class:`~sb3_hopper.callbacks.PolicyDiagnosticsCallback`; 0: none); it only measures, the run trains the same
+    :param checkpoint_freq: timesteps between checkpoints of the run (:mod:`sb3_hopper.callbacks.checkpoint`; 0:
+        none): a run stopped mid-way resumes from its last one when it is run again into the same folder
     :param trusted: packages whose classes the entry's ``env_wrapper`` / ``callback`` may name, besides the defaults
     """
 
@@ -98,6 +103,7 @@ class RunSpec:
     eval_envs: int = EVAL_ENVS
     log_interval: int | None = None
     diagnostics_freq: int = 0
+    checkpoint_freq: int = 0
     trusted: tuple[str, ...] = ()
 
     @property
@@ -107,7 +113,7 @@ class RunSpec:
 
 
 # Fields of a run's record that do not change what it measures: not compared when a run is reused
-UNCOMPARED = ("log_interval", "diagnostics_freq", "trusted")
+UNCOMPARED = ("log_interval", "diagnostics_freq", "checkpoint_freq", "trusted")
 
 
 def spec_record(spec: RunSpec) -> dict[str, Any]:
@@ -312,6 +318,20 @@ def _marked_if_interrupted(folder: Path, model: BaseAlgorithm) -> Iterator[None]
         raise
 
 
+def resumable(folder: Path, spec: RunSpec) -> tuple[Path, dict[str, Any]] | None:
+    """
+    The run folder's last checkpoint and its record (:mod:`sb3_hopper.callbacks.checkpoint`), where it is one of this
+    spec's run, made under the same spec and entry; None where the folder holds none or one of another run.
+    """
+    found = checkpoint.find(folder)
+    manifest = checkpoint.read(found) if found is not None else None
+    if found is None or manifest is None:
+        return None
+    if record_differences(manifest.get("spec") or {}, spec_record(spec)) or entry_differences(folder, spec):
+        return None
+    return found, manifest
+
+
 def run(
     spec: RunSpec,
     folder: Path,
@@ -330,7 +350,8 @@ def run(
     (a save that fails is a note of it); on Ctrl-C or a stop signal, in training or in the final evaluation, the
     folder is marked ``interrupted.json``. ``config.yml``, the models, ``interrupted.json`` and ``result.json`` are
     written whole or not at all: a write that fails (a full disk) raises an OSError naming the file and keeps the file
-    of before.
+    of before. With ``spec.checkpoint_freq`` the run writes checkpoints into ``folder``; a run into a folder that holds
+    one of the same spec resumes from it (:func:`resumable`), and its ``result.json`` records where (``resumed``).
 
     :param spec: what to train and how to measure it
     :param folder: the run folder (made here if it is not there, after the model is built: a bad argument leaves none
@@ -356,6 +377,27 @@ def run(
             f"diagnostics_freq={spec.diagnostics_freq} is invalid for {spec.algo!r}: the diagnostics measure on-policy "
             f"updates, and {type(model).__name__} is not an OnPolicyAlgorithm (give 0)"
         )
+    if not isinstance(spec.checkpoint_freq, int) or spec.checkpoint_freq < 0:
+        raise ConfigError(f"checkpoint_freq={spec.checkpoint_freq!r} is invalid: expected an integer >= 0 (0: none)")
+    resume = resumable(folder, spec) if folder.is_dir() else None
+    if resume is None and folder.is_dir() and checkpoint.find(folder) is not None:
+        raise ConfigError(
+            f"{folder} holds a checkpoint of another run (another spec or entry): give another folder, or remove "
+            f"{checkpoint.find(folder)} to train this one from the start"
+        )
+    resumed: list[dict[str, Any]] = []
+    seconds_before = 0.0
+    if resume is not None:
+        saved, manifest = resume
+        model, env = checkpoint.restore_model(saved, model, env, spec.options.device, spec.seed)
+        seconds_before = float(manifest.get("train_seconds", 0.0))
+        stopped = folder / "interrupted.json"
+        resumed = [*manifest.get("resumed", []), {
+            "timesteps": int(manifest["timesteps"]),
+            "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "interrupted": json.loads(stopped.read_text()) if stopped.is_file() else None,
+        }]  # fmt: skip
+        stopped.unlink(missing_ok=True)
     folder.mkdir(parents=True, exist_ok=True)
     config = yaml.safe_dump(_config_record(spec, entry, model, timesteps), sort_keys=False)
     write_atomically(folder / "config.yml", lambda path: path.write_text(config))
@@ -376,21 +418,33 @@ def run(
                 verbose=verbose,
             )
             all_callbacks.append(evaluation)
+        diagnostics = None
         if spec.diagnostics_freq:
-            all_callbacks.append(PolicyDiagnosticsCallback(spec.diagnostics_freq, log_path=str(folder)))
+            diagnostics = PolicyDiagnosticsCallback(spec.diagnostics_freq, log_path=str(folder))
+            all_callbacks.append(diagnostics)
+        if resume is not None:  # the folder and the callbacks as they were at the checkpoint
+            checkpoint.restore_run(resume[0], folder, evaluation, diagnostics, resume[1])
+        if spec.checkpoint_freq:
+            manifest = {"spec": spec_record(spec), "resumed": resumed}
+            all_callbacks.append(
+                RunCheckpoint(folder, spec.checkpoint_freq, manifest, evaluation, diagnostics, seconds_before)
+            )
         all_callbacks += callbacks
         start = time.perf_counter()
         try:
-            model.learn(
-                timesteps,
-                callback=CallbackList(all_callbacks),
-                log_interval=spec.log_interval or spec.record.log_interval,
-                progress_bar=progress_bar,
-            )
+            if timesteps > model.num_timesteps:
+                model.learn(
+                    timesteps - model.num_timesteps,  # all of it, or what a resumed run has left
+                    callback=CallbackList(all_callbacks),
+                    log_interval=spec.log_interval or spec.record.log_interval,
+                    reset_num_timesteps=resume is None,
+                    progress_bar=progress_bar,
+                )
         except BaseException as error:  # Ctrl-C, a stop signal, or an error such as a NaN loss: keep what was trained
             _keep_what_was_trained(model, env, folder, error)
             raise
-        train_seconds = time.perf_counter() - start
+        # A resumed run: its seconds up to the checkpoint and this call's (not those lost after the checkpoint)
+        train_seconds = seconds_before + time.perf_counter() - start
         save_model(model, env, folder)
 
         # The best weights (or the final ones), evaluated on fresh envs of a third seed
@@ -428,6 +482,8 @@ def run(
             "versions": versions(spec.record),
             "threads": threads(spec.record),
             "spec": spec_record(spec),
+            "resumed": resumed,
         }
         write_atomically(folder / "result.json", lambda path: path.write_text(json.dumps(result, indent=2) + "\n"))
+    checkpoint.remove(folder)  # the run is whole: its checkpoints (a replay buffer is large) are not needed
     return result

@@ -186,7 +186,8 @@ class AUCEvalCallback(EvalCallback):
             # Training normalizes: evaluate through frozen statistics, synced before each evaluation
             self.eval_env = VecNormalize(self.eval_env, training=False, norm_reward=False)
         super()._init_callback()
-        self._next_eval = (self.num_timesteps // self.eval_freq + 1) * self.eval_freq
+        # The model's count (the callback's own is set at the first step): a continued or resumed learn() keeps its schedule
+        self._next_eval = (self.model.num_timesteps // self.eval_freq + 1) * self.eval_freq
 
     def _on_training_start(self) -> None:
         self._started = (time.perf_counter(), self.num_timesteps)

@@ -68,9 +68,19 @@ class PolicyDiagnosticsCallback(BaseCallback):
                 f"PolicyDiagnosticsCallback measures on-policy algorithms with an ActorCriticPolicy, got "
                 f"{type(self.model).__name__} with {type(self.model.policy).__name__}"
             )
-        self._next = self.num_timesteps
+        self._next = max(self._next, self.model.num_timesteps)  # a restored callback keeps its schedule
         if self.log_path is not None:
             os.makedirs(self.log_path, exist_ok=True)
+
+    def restore(self, path: str | os.PathLike) -> None:
+        """
+        Take back the rows of a ``diagnostics.csv`` (a resumed run's, of its checkpoint): later rows are appended to
+        them, and the next measurement is at the next multiple of ``diagnostics_freq`` after the last row's.
+        """
+        with open(path, newline="") as file:
+            self.rows = [{key: float(value) for key, value in row.items() if value != ""} for row in csv.DictReader(file)]
+        if self.rows:
+            self._next = (int(self.rows[-1]["timesteps"]) // self.diagnostics_freq + 1) * self.diagnostics_freq
 
     def _remember(self, observations: np.ndarray) -> None:
         if self._states is None:

@@ -159,9 +159,10 @@ def record_protocol(record: dict[str, Any], path: Path | str = "protocol.json") 
     fields = {key: value for key, value in record.items() if key in Protocol.__dataclass_fields__}
     fields = {"eval_envs": 1, **fields}  # before the option, one env at a time
     counts = ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "eval_envs")
+    frequencies = ("diagnostics_freq", "checkpoint_freq")  # 0: none
     checks: dict[str, tuple[Callable[[Any], bool], str]] = {
         **{key: (lambda value: _integer(value) and value >= 1, "an integer >= 1") for key in counts},
-        "diagnostics_freq": (lambda value: _integer(value) and value >= 0, "an integer >= 0"),
+        **{key: (lambda value: _integer(value) and value >= 0, "an integer >= 0") for key in frequencies},
         "extra": (lambda value: isinstance(value, dict), "a mapping"),
         "seeds": (lambda value: isinstance(value, list) and all(_integer(seed) for seed in value), "a list of integers"),
         "rows": (lambda value: isinstance(value, list) and all(isinstance(row, str) for row in value), "a list of names"),

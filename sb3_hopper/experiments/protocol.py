@@ -50,6 +50,9 @@ class Protocol:
     # Timesteps between measurements of an on-policy update into each such run's diagnostics.csv (0: none). It only
     # measures (a run trains the same with it), so a run made without it is reused, and the SAC rows have none
     diagnostics_freq: int = 0
+    # Timesteps between checkpoints of each run (0: none): a run stopped mid-way (a killed process, a session's end)
+    # resumes from its last checkpoint at the next call. It changes no result of a run that is not stopped
+    checkpoint_freq: int = 50_000
 
 
 # A few minutes here, every file produced
@@ -76,6 +79,7 @@ def run_spec(row: str, seed: int, protocol: Protocol) -> RunSpec:
         final_episodes=protocol.final_episodes,
         eval_envs=protocol.eval_envs,
         diagnostics_freq=protocol.diagnostics_freq if _on_policy(row, protocol) else 0,
+        checkpoint_freq=protocol.checkpoint_freq,
     )
 
 

@@ -46,7 +46,7 @@ from sb3_hopper.experiments.folder import (
 from sb3_hopper.experiments.protocol import Protocol, check_protocol, result_row, run_dir, run_spec
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table
 from sb3_hopper.registry import SAC
-from sb3_hopper.run import STOP_SIGNALS, build, entry_differences, record_differences, run, spec_record
+from sb3_hopper.run import STOP_SIGNALS, build, entry_differences, record_differences, resumable, run, spec_record
 
 
 class ReproduceError(ValueError):
@@ -83,15 +83,20 @@ def _die_with_parent() -> None:
 
 
 def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: bool = False) -> dict[str, Any]:
-    """Train one (row, seed) through :func:`sb3_hopper.run.run` into a temporary folder, renamed whole when it is done;
-    skipped when already there."""
+    """
+    Train one (row, seed) through :func:`sb3_hopper.run.run` into a temporary folder, renamed whole when it is done;
+    skipped when already there. A temporary folder left by a run stopped mid-way resumes from its last checkpoint
+    where it is one of this run's (:func:`sb3_hopper.run.resumable`); else it is removed and the run starts anew.
+    """
     final = run_dir(out, result_row(row, protocol), seed)
     if (final / "result.json").is_file():
         return json.loads((final / "result.json").read_text())
     one_thread()
     work = final.parent / f".{final.name}.tmp"
-    shutil.rmtree(work, ignore_errors=True)
-    result = run(run_spec(row, seed, protocol), work, callbacks=[CountSteps()], progress_bar=progress_bar)
+    spec = run_spec(row, seed, protocol)
+    if resumable(work, spec) is None:
+        shutil.rmtree(work, ignore_errors=True)
+    result = run(spec, work, callbacks=[CountSteps()], progress_bar=progress_bar)
     shutil.rmtree(final, ignore_errors=True)
     os.replace(work, final)  # the run appears whole, or not at all
     return result

@@ -1,0 +1,152 @@
+"""Checkpoints: a run stopped mid-way resumes from its last checkpoint, and ends whole with its curve continued."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from envs import InterruptAt
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_hopper.callbacks import checkpoint
+from sb3_hopper.common.config import ConfigError
+from sb3_hopper.run import RunSpec, run
+
+PENDULUM = str(Path(__file__).parent / "pendulum.yml")
+
+
+def _spec(algo="gae_reinforce", timesteps=1200, **kwargs):
+    fields = dict(env_id="Pendulum-v1", timesteps=timesteps, config=PENDULUM, eval_freq=200, eval_episodes=1,
+                  eval_at_start=True, final_episodes=1, eval_envs=1, checkpoint_freq=400)  # fmt: skip
+    fields.update(kwargs)
+    overrides = {"n_steps": 50} if algo == "gae_reinforce" else {"learning_starts": 100, "buffer_size": 5000}
+    return RunSpec(algo, overrides=overrides, **fields)
+
+
+class _Seen(BaseCallback):
+    """What the resumed learn() starts from."""
+
+    def __init__(self):
+        super().__init__()
+        self.start = None
+
+    def _on_training_start(self):
+        buffer = getattr(self.model, "replay_buffer", None)
+        self.start = (self.num_timesteps, None if buffer is None else buffer.size())
+
+    def _on_step(self):
+        return True
+
+
+@pytest.mark.parametrize("algo", ["gae_reinforce", "sac_auto"])
+def test_a_stopped_run_resumes_from_its_checkpoint_and_its_curve_continues(tmp_path, algo):
+    folder = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):  # after the checkpoints at 400 and 800, before the end
+        run(_spec(algo), folder, callbacks=[InterruptAt(1000)])
+    saved = checkpoint.read(checkpoint.find(folder))
+    assert saved["timesteps"] == 800 and (folder / "interrupted.json").is_file()
+    dead_curve = np.load(folder / "evaluations.npz")["timesteps"]
+    assert dead_curve.max() == 1000  # evaluated after the checkpoint: dropped, and made again by the resumed run
+
+    seen = _Seen()
+    result = run(_spec(algo), folder, callbacks=[seen])
+    assert seen.start[0] == 800
+    if algo == "sac_auto":
+        assert seen.start[1] == 800  # the replay buffer of the checkpoint, every transition before it
+    timesteps = np.load(folder / "evaluations.npz")["timesteps"]
+    assert timesteps.tolist() == list(range(0, 1201, 200))  # none lost, none made twice
+    assert result["evaluations"] == 7 and result["timesteps"] == 1200
+    (resumed,) = result["resumed"]
+    assert resumed["timesteps"] == 800 and resumed["interrupted"]["signal"] == "SIGINT"
+    assert resumed["interrupted"]["timesteps"] == 1000
+    assert not (folder / "interrupted.json").exists()
+    assert checkpoint.find(folder) is None and not list(folder.glob("checkpoint*"))  # a whole run keeps none
+    assert json.loads((folder / "result.json").read_text())["resumed"] == result["resumed"]
+
+
+def test_the_curve_before_the_checkpoint_is_the_uninterrupted_runs(tmp_path):
+    whole = run(_spec(checkpoint_freq=0), tmp_path / "whole")
+    assert whole["resumed"] == []
+    with pytest.raises(KeyboardInterrupt):
+        run(_spec(), tmp_path / "stopped", callbacks=[InterruptAt(1000)])
+    run(_spec(), tmp_path / "stopped")
+    curves = [np.load(tmp_path / name / "evaluations.npz") for name in ("whole", "stopped")]
+    # The same seed: the same evaluations up to the checkpoint (800), the resumed run's own after it
+    np.testing.assert_array_equal(curves[0]["timesteps"], curves[1]["timesteps"])
+    np.testing.assert_array_equal(curves[0]["results"][:5], curves[1]["results"][:5])
+
+
+def test_a_checkpoint_is_written_whole(tmp_path, monkeypatch):
+    folder = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        run(_spec(), folder, callbacks=[InterruptAt(500)])
+    first = checkpoint.read(checkpoint.find(folder))
+    assert first["timesteps"] == 400
+
+    def dies(folder):
+        raise KeyboardInterrupt  # killed once the next checkpoint's files are written, before its renames
+
+    monkeypatch.setattr(checkpoint, "_fsynced", dies)
+    with pytest.raises(KeyboardInterrupt):
+        run(_spec(), folder)
+    monkeypatch.undo()
+    # The checkpoint of before is whole and still the one found; the one being written is not taken
+    assert checkpoint.read(checkpoint.find(folder))["timesteps"] == 400
+    assert checkpoint.read(folder / "checkpoint.tmp")["timesteps"] == 800
+    result = run(_spec(), folder)
+    # Resumed from 400 again (the second call's work after it is lost with it); the stop it records is the second's
+    assert [entry["timesteps"] for entry in result["resumed"]] == [400]
+    assert result["resumed"][0]["interrupted"]["timesteps"] == 800
+    assert np.load(folder / "evaluations.npz")["timesteps"].tolist() == list(range(0, 1201, 200))
+
+
+def test_a_checkpoint_between_its_two_renames_is_found(tmp_path):
+    folder = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        run(_spec(), folder, callbacks=[InterruptAt(500)])
+    os.replace(folder / "checkpoint", folder / "checkpoint.old")  # killed after the first rename
+    assert checkpoint.find(folder) == folder / "checkpoint.old"
+    assert run(_spec(), folder)["resumed"][0]["timesteps"] == 400
+
+
+def test_a_checkpoint_of_another_run_is_refused(tmp_path):
+    folder = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        run(_spec(), folder, callbacks=[InterruptAt(500)])
+    with pytest.raises(ConfigError, match="holds a checkpoint of another run"):
+        run(_spec(seed=1), folder)
+    assert checkpoint.find(folder) is not None  # nothing removed
+
+
+def test_checkpoint_freq_is_checked():
+    with pytest.raises(ConfigError, match=r"checkpoint_freq=-1 is invalid"):
+        run(_spec(checkpoint_freq=-1), Path("unused"))
+
+
+ARGS = ["--rows", "gae_reinforce", "--seeds", "0", "--timesteps", "20000", "--eval-freq", "2000", "--eval-episodes",
+        "1", "--final-episodes", "1", "--eval-envs", "1", "--workers", "1", "--checkpoint-freq", "4000"]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_a_killed_reproduce_resumes_the_run_at_its_checkpoint(tmp_path):
+    out = tmp_path / "results"
+    command = [sys.executable, "-m", "sb3_hopper.cli", "reproduce", "--out", str(out), *ARGS]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    work = out / "runs" / "gae_reinforce" / ".seed0.tmp"
+    deadline = time.monotonic() + 240
+    while checkpoint.find(work) is None or checkpoint.read(checkpoint.find(work))["timesteps"] < 8000:
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGKILL)  # the whole group: no handler runs, nothing is saved on the way out
+    process.wait()
+    rerun = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr
+    result = json.loads((out / "runs" / "gae_reinforce" / "seed0" / "result.json").read_text())
+    assert result["resumed"][0]["timesteps"] >= 8000 and result["resumed"][0]["interrupted"] is None
+    timesteps = np.load(out / "runs" / "gae_reinforce" / "seed0" / "evaluations.npz")["timesteps"]
+    assert timesteps.tolist() == list(range(0, 20001, 2000))
