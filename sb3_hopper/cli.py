@@ -39,7 +39,7 @@ from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.configs import RunOptions, ZooEntry, check_algo, load_entry
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
 from sb3_hopper.experiments.ray_backend import reproduce_ray
-from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table
+from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table, write_train_log_plots
 from sb3_hopper.experiments.reproduce import dry_run, reproduce
 from sb3_hopper.run import STOP_SIGNALS, Interrupted, RunSpec, run
 from sb3_hopper.sac import BACKENDS
@@ -526,7 +526,7 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
         print(write_table(args.out))
     elif command == "plot":
         print(write_plot(args.out))
-        for path in write_diagnostics_plots(args.out):
+        for path in [*write_diagnostics_plots(args.out), *write_train_log_plots(args.out)]:
             print(path)
     elif args.dry_run:
         dry_run(_protocol(args), args.out, args.workers)

@@ -10,6 +10,7 @@
 | ``interrupted.json`` | only in a run stopped by Ctrl-C, SIGTERM or SIGHUP: the signal, the timesteps trained, the time |
 | ``best_model.zip`` (``best_model_vecnormalize.pkl``), ``evaluations.npz`` / ``.csv`` | ``AUCEvalCallback`` |
 | ``diagnostics.csv`` | ``PolicyDiagnosticsCallback``, where ``diagnostics_freq`` asks for it (on-policy algorithms) |
+| ``train_log.csv`` | ``TrainLogCallback``: an off-policy model's training values every 1000 steps (SAC's alpha and losses) |
 | ``result.json`` | the run's numbers (:data:`RESULT_KEYS`) |
 
 Evaluation envs: the periodic ones from ``seed + 10_000`` on, the final ones from ``seed + 20_000`` on,
@@ -35,6 +36,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
@@ -43,6 +45,7 @@ from sb3_hopper.callbacks import checkpoint
 from sb3_hopper.callbacks.auc_eval import EVAL_ENVS, AUCEvalCallback
 from sb3_hopper.callbacks.checkpoint import RunCheckpoint
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
+from sb3_hopper.callbacks.train_log import TRAIN_LOG_FREQ, TrainLogCallback
 from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_parameters
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import make_vec_env
@@ -422,8 +425,12 @@ def run(
         if spec.diagnostics_freq:
             diagnostics = PolicyDiagnosticsCallback(spec.diagnostics_freq, log_path=str(folder))
             all_callbacks.append(diagnostics)
+        train_log = None
+        if isinstance(model, OffPolicyAlgorithm):  # SAC's alpha and losses, every TRAIN_LOG_FREQ steps
+            train_log = TrainLogCallback(TRAIN_LOG_FREQ, log_path=str(folder))
+            all_callbacks.append(train_log)
         if resume is not None:  # the folder and the callbacks as they were at the checkpoint
-            checkpoint.restore_run(resume[0], folder, evaluation, diagnostics, resume[1])
+            checkpoint.restore_run(resume[0], folder, evaluation, diagnostics, resume[1], train_log)
         if spec.checkpoint_freq:
             manifest = {"spec": spec_record(spec), "resumed": resumed}
             all_callbacks.append(

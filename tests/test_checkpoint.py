@@ -23,8 +23,9 @@ PENDULUM = str(Path(__file__).parent / "pendulum.yml")
 def _spec(algo="gae_reinforce", timesteps=1200, **kwargs):
     fields = dict(env_id="Pendulum-v1", timesteps=timesteps, config=PENDULUM, eval_freq=200, eval_episodes=1,
                   eval_at_start=True, final_episodes=1, eval_envs=1, checkpoint_freq=400)  # fmt: skip
+    overrides = {"n_steps": 50} if algo == "gae_reinforce" else {"learning_starts": 100, "buffer_size": 5000, "batch_size": 64}
+    overrides.update(kwargs.pop("overrides", {}))
     fields.update(kwargs)
-    overrides = {"n_steps": 50} if algo == "gae_reinforce" else {"learning_starts": 100, "buffer_size": 5000}
     return RunSpec(algo, overrides=overrides, **fields)
 
 
@@ -67,6 +68,28 @@ def test_a_stopped_run_resumes_from_its_checkpoint_and_its_curve_continues(tmp_p
     assert not (folder / "interrupted.json").exists()
     assert checkpoint.find(folder) is None and not list(folder.glob("checkpoint*"))  # a whole run keeps none
     assert json.loads((folder / "result.json").read_text())["resumed"] == result["resumed"]
+    if algo == "sac_auto":  # alpha's log continues too: each thousand once
+        logged = np.genfromtxt(folder / "train_log.csv", delimiter=",", names=True)["timesteps"]
+        assert logged.tolist() == [150, 1000, 1200]  # the first update (after learning_starts), every 1000, the end
+
+
+@pytest.mark.parametrize(("algo", "fixed"), [("sac_auto", None), ("sac_fixed", 0.3)])
+def test_sac_runs_log_alpha_and_the_losses_and_plot_them(tmp_path, algo, fixed):
+    from sb3_hopper.experiments.report import FolderRuns, write_train_log_plots
+
+    folder = tmp_path / "runs" / algo / "seed0"
+    overrides = {} if fixed is None else {"ent_coef": fixed}  # Pendulum's entry has none: SAC's auto
+    result = run(_spec(algo, timesteps=1100, checkpoint_freq=0, overrides=overrides), folder)
+    log = np.genfromtxt(folder / "train_log.csv", delimiter=",", names=True)
+    assert log["timesteps"].tolist() == [150, 1000, 1100]
+    assert {"ent_coef", "actor_loss", "critic_loss"} <= set(log.dtype.names)
+    assert ("ent_coef_loss" in log.dtype.names) == (fixed is None)  # only an auto-tuned alpha has a loss
+    if fixed is None:
+        assert log["ent_coef"][0] == pytest.approx(1.0, rel=0.1) and log["ent_coef"][-1] < log["ent_coef"][0]
+    else:
+        np.testing.assert_allclose(log["ent_coef"], fixed)
+    (path,) = write_train_log_plots(tmp_path, FolderRuns(record={}, runs=[result]))
+    assert path.name == f"train_log_{algo}.png" and path.stat().st_size > 10_000
 
 
 def test_the_curve_before_the_checkpoint_is_the_uninterrupted_runs(tmp_path):

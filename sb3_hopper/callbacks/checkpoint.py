@@ -5,7 +5,8 @@ where its last checkpoint left it instead of from the start.
 A checkpoint is the folder ``RUN/checkpoint/``: the model (``model.zip``: parameters, optimizer states, timestep
 and update counts), the replay buffer of an off-policy model (``replay_buffer.pkl``), the training VecNormalize
 statistics (``vecnormalize.pkl``), the best weights so far and their statistics, the evaluation curve so far and
-the state of the evaluation callback (``evaluation.npz``), ``diagnostics.csv`` so far, and ``checkpoint.json`` (the
+the state of the evaluation callback (``evaluation.npz``), ``diagnostics.csv`` and ``train_log.csv`` so far, and
+``checkpoint.json`` (the
 run's spec, its timesteps, the training seconds so far, the resumptions before). It is written into
 ``checkpoint.tmp/`` and then swapped in by two renames (the checkpoint of before becomes ``checkpoint.old/`` for
 the moment between them), so a kill at any moment leaves a whole checkpoint: :func:`find` takes ``checkpoint/``,
@@ -32,11 +33,12 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_hopper.callbacks.auc_eval import AUCEvalCallback
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
+from sb3_hopper.callbacks.train_log import TrainLogCallback
 
 CHECKPOINT = "checkpoint"
 FORMAT = "sb3-hopper checkpoint"
 # Copied into the checkpoint from the run folder, and back on resuming: what the run folder held at the checkpoint
-_RUN_FILES = ("best_model.zip", "best_model_vecnormalize.pkl", "diagnostics.csv")
+_RUN_FILES = ("best_model.zip", "best_model_vecnormalize.pkl", "diagnostics.csv", "train_log.csv")
 
 
 def _fsynced(folder: Path) -> None:
@@ -197,11 +199,12 @@ def restore_run(
     evaluation: AUCEvalCallback | None,
     diagnostics: PolicyDiagnosticsCallback | None,
     manifest: dict[str, Any],
+    train_log: TrainLogCallback | None = None,
 ) -> None:
     """
     Put the run folder and the run's callbacks back at the checkpoint: the best model of then, ``diagnostics.csv``
-    of then, the evaluation curve of then (``evaluations.npz``/``.csv`` rewritten: evaluations made after the
-    checkpoint are dropped, the resumed run makes them again).
+    and ``train_log.csv`` of then, the evaluation curve of then (``evaluations.npz``/``.csv`` rewritten: evaluations
+    made after the checkpoint are dropped, the resumed run makes them again).
     """
     for name in _RUN_FILES:
         if (checkpoint / name).is_file():
@@ -223,3 +226,5 @@ def restore_run(
             evaluation._write(*evaluation.auc)
     if diagnostics is not None and (folder / "diagnostics.csv").is_file():
         diagnostics.restore(folder / "diagnostics.csv")
+    if train_log is not None and (folder / "train_log.csv").is_file():
+        train_log.restore(folder / "train_log.csv")

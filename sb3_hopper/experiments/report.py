@@ -237,10 +237,22 @@ DIAGNOSTIC_PANELS = (
 )
 
 
-def load_diagnostics(folder: Path, warn: Callable[[str], None] = to_stderr) -> dict[str, np.ndarray]:
-    """A run's ``diagnostics.csv`` as columns (an empty cell: NaN); empty where there is none, or where it is not one
-    (named through ``warn``)."""
-    path = folder / "diagnostics.csv"
+# The panels of a SAC row's training figure (train_log.csv, the logger's train/ values every 1000 steps)
+TRAIN_LOG_PANELS = (
+    ("return", "mean evaluation return", False),
+    ("ent_coef", "entropy coefficient alpha", True),
+    ("actor_loss", "actor loss", False),
+    ("critic_loss", "critic loss", True),
+)
+
+
+def load_diagnostics(
+    folder: Path, warn: Callable[[str], None] = to_stderr, name: str = "diagnostics.csv"
+) -> dict[str, np.ndarray]:
+    """A run's ``diagnostics.csv`` (or ``name``: ``train_log.csv``) as columns (an empty cell: NaN); empty where there
+    is none, or where it is not one (named through ``warn``)."""
+    path = folder / name
+    plots = "diagnostics" if name == "diagnostics.csv" else "training plots"
     if not path.is_file():
         return {}
     try:
@@ -249,10 +261,10 @@ def load_diagnostics(folder: Path, warn: Callable[[str], None] = to_stderr) -> d
         keys = rows[0] if rows else ()
         columns = {key: np.array([float(row[key]) if row[key] else np.nan for row in rows]) for key in keys}
     except (OSError, ValueError, TypeError, csv.Error) as error:
-        warn(f"warning: {path} is left out of the diagnostics: not a diagnostics file ({type(error).__name__})")
+        warn(f"warning: {path} is left out of the {plots}: not a {name} of ours ({type(error).__name__})")
         return {}
     if columns and "timesteps" not in columns:
-        warn(f"warning: {path} is left out of the diagnostics: it has no timesteps column")
+        warn(f"warning: {path} is left out of the {plots}: it has no timesteps column")
         return {}
     return columns
 
@@ -261,6 +273,25 @@ def write_diagnostics_plots(out: Path, found: FolderRuns | None = None) -> list[
     """``diagnostics_ROW.png`` for each row whose runs measured their updates (``--diagnostics-freq``): a panel a
     quantity (:data:`DIAGNOSTIC_PANELS`), a line a seed, next to its evaluation curve (the runs a table counts:
     ``found``, else the folder's :func:`scan`; a ``diagnostics.csv`` that is not one is named and left out)."""
+    return _write_panels(out, found, "diagnostics", DIAGNOSTIC_PANELS, (3, 3), "what each update does")
+
+
+def write_train_log_plots(out: Path, found: FolderRuns | None = None) -> list[Path]:
+    """``train_log_ROW.png`` for each row whose runs logged their training values (``train_log.csv``: every SAC
+    run): alpha and the actor's and critic's losses (:data:`TRAIN_LOG_PANELS`), a line a seed, next to its
+    evaluation curve."""
+    return _write_panels(out, found, "train_log", TRAIN_LOG_PANELS, (1, 4), "alpha and the losses")
+
+
+def _write_panels(
+    out: Path,
+    found: FolderRuns | None,
+    kind: str,
+    panels: tuple[tuple[str, str, bool], ...],
+    shape: tuple[int, int],
+    what: str,
+) -> list[Path]:
+    """``KIND_ROW.png`` of each row whose runs hold ``KIND.csv``: a panel of ``panels`` a quantity, a line a seed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -272,12 +303,12 @@ def write_diagnostics_plots(out: Path, found: FolderRuns | None = None) -> list[
     for name in dict.fromkeys(run["row"] for run in runs):
         row_runs = [run for run in runs if run["row"] == name]
         seeds = [run["seed"] for run in row_runs]
-        measured = {seed: load_diagnostics(run_dir(out, name, seed)) for seed in seeds}
+        measured = {seed: load_diagnostics(run_dir(out, name, seed), name=f"{kind}.csv") for seed in seeds}
         measured = {seed: columns for seed, columns in measured.items() if columns}
         if not measured:
             continue
-        figure, grid = plt.subplots(3, 3, figsize=(13, 9), sharex=True)
-        for axes, (key, title, log) in zip(grid.flat, DIAGNOSTIC_PANELS, strict=True):
+        figure, grid = plt.subplots(*shape, figsize=(13 * shape[1] / 3, 3 * shape[0] + 0.5), sharex=True, squeeze=False)
+        for axes, (key, title, log) in zip(grid.flat, panels, strict=True):
             for index, (seed, columns) in enumerate(measured.items()):
                 color = f"C{index}"
                 if key == "return":
@@ -297,9 +328,9 @@ def write_diagnostics_plots(out: Path, found: FolderRuns | None = None) -> list[
         for axes in grid[-1]:
             axes.set_xlabel("timesteps")
         label = row_label(name, row_runs, protocol, out)
-        figure.suptitle(textwrap.fill(f"{label}: what each update does ({runs[0]['env']})", 160))
+        figure.suptitle(textwrap.fill(f"{label}: {what} ({runs[0]['env']})", 160))
         figure.tight_layout()
-        path = out / f"diagnostics_{name}.png"
+        path = out / f"{kind}_{name}.png"
         figure.savefig(path, dpi=100)
         plt.close(figure)
         paths.append(path)

@@ -44,7 +44,7 @@ from sb3_hopper.experiments.folder import (
     write_record,
 )
 from sb3_hopper.experiments.protocol import Protocol, check_protocol, result_row, run_dir, run_spec
-from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table
+from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table, write_train_log_plots
 from sb3_hopper.registry import SAC
 from sb3_hopper.run import STOP_SIGNALS, build, entry_differences, record_differences, resumable, run, spec_record
 
@@ -480,6 +480,7 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
         write_table(out, found)
         write_plot(out, found)
         write_diagnostics_plots(out, found)
+        write_train_log_plots(out, found)
     echo(f"{len(results) - len(failures)} runs done, {len(failures)} failed; results in {out}")
     return results
 
