@@ -22,18 +22,25 @@ def main(argv: list[str] | None = None) -> int:
         f"# Throughput before and after (`{args.before}` vs `{args.after}`)",
         "",
         "Medians of the runs' rounds, steps per second (range over rounds); `bench/throughput.py`, the same groups.",
+        "The machine's speed drifts between two runs: SB3's own figures and the env alone move too. The last two",
+        "columns compare each figure with its own run's env alone, and with its own run's baseline where it has one",
+        "(SB3's figure of the same VecEnv): those ratios cancel the drift that hits a whole group.",
         "",
-        "| VecEnv | run | before | after | after / before |",
-        "|---|---|---|---|---|",
+        "| VecEnv | run | before | after | after / before | / env only: before, after | / baseline: before, after |",
+        "|---|---|---|---|---|---|---|",
     ]
     for row in after:
         old = by_name.get((row["group"], row["name"]))
         if old is None:
             continue
+        baseline = (
+            f"{old['vs_baseline']:.2f}, {row['vs_baseline']:.2f}" if row.get("vs_baseline") and old.get("vs_baseline") else ""
+        )
         lines.append(
             f"| {row['group']} | {row['name']} | {old['median_fps']:.0f} ({min(old['fps']):.0f}-{max(old['fps']):.0f}) "
             f"| {row['median_fps']:.0f} ({min(row['fps']):.0f}-{max(row['fps']):.0f}) "
-            f"| {row['median_fps'] / old['median_fps']:.2f} |"
+            f"| {row['median_fps'] / old['median_fps']:.2f} "
+            f"| {old['vs_env_only']:.2f}, {row['vs_env_only']:.2f} | {baseline} |"
         )
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

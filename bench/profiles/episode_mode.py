@@ -4,9 +4,9 @@ import cProfile
 import pstats
 import time
 import warnings
-from typing import Any
 
 from stable_baselines3.common.env_util import make_vec_env
+from timers import timed  # bench/profiles/timers.py, beside this script
 
 from sb3_hopper import Reinforce
 
@@ -14,22 +14,8 @@ warnings.filterwarnings("ignore")
 model = Reinforce("MlpPolicy", make_vec_env("Hopper-v4", n_envs=1, seed=0), seed=0, device="cpu")
 model.learn(2000)
 spent: dict[str, float] = {}
-
-
-def timed(owner: Any, name: str) -> None:
-    call = getattr(owner, name)
-
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
-        result = call(*args, **kwargs)
-        spent[name] = spent.get(name, 0.0) + time.perf_counter() - start
-        return result
-
-    setattr(owner, name, wrapper)
-
-
 for owner, name in ((model, "train"), (model.env, "step"), (model.policy, "rollout_actions"), (model, "_rollout_values")):
-    timed(owner, name)
+    timed(owner, name, spent)
 start, steps, updates = time.perf_counter(), model.num_timesteps, model._n_updates
 model.learn(8192, reset_num_timesteps=False)
 total, steps, updates = time.perf_counter() - start, model.num_timesteps - steps, model._n_updates - updates

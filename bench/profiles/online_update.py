@@ -15,10 +15,10 @@ import sysconfig
 import time
 import warnings
 from pathlib import Path
-from typing import Any
 
 import torch as th
 from stable_baselines3.common.env_util import make_vec_env
+from timers import timed  # bench/profiles/timers.py, beside this script
 
 import sb3_hopper
 from sb3_hopper import OneStepActorCritic
@@ -30,22 +30,8 @@ model.learn(2000)
 engine = getattr(model, "numpy_engine", lambda: None)()
 print(f"update: {'NumPy (NumpyActorCriticUpdate)' if engine is not None else 'torch'}")
 spent: dict[str, float] = {}
-
-
-def timed(owner: Any, name: str) -> None:
-    call = getattr(owner, name)
-
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        start = time.perf_counter()
-        result = call(*args, **kwargs)
-        spent[name] = spent.get(name, 0.0) + time.perf_counter() - start
-        return result
-
-    setattr(owner, name, wrapper)
-
-
 for owner, name in ((model, "train"), (model.env, "step"), (model.policy, "rollout_actions"), (model, "_rollout_values")):
-    timed(owner, name)
+    timed(owner, name, spent)
 start, steps = time.perf_counter(), model.num_timesteps
 model.learn(8192, reset_num_timesteps=False)
 total, steps = time.perf_counter() - start, model.num_timesteps - steps
