@@ -1,0 +1,30 @@
+algo: one_step_ac_online
+env: Hopper-v4
+seed: 0
+n_timesteps: 1000000
+config: null
+vec_env: dummy
+sac_backend: sb3
+hyperparams:
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  critic_learning_rate: 0.001
+  gamma: 0.99
+  online: true
+resolved:
+  learning_rate: 0.0003
+  critic_learning_rate: 0.001
+  online: true
+  gamma: 0.99
+  n_critic_updates: 1
+  ent_coef: 0.0
+  max_grad_norm: null
+  normalize_advantage: false
+  discounted_policy_gradient: false
+  handle_timeout_termination: true
+  tensorboard_log: null
+  policy_kwargs: {}
+  verbose: 0
+  seed: 0
+  device: device(type='cpu')
