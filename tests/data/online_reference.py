@@ -4,8 +4,8 @@ The reference of ``tests/test_numpy_update.py``: OneStepActorCritic online on Pe
 Made by the code before the NumPy update existed (commit 1eaac8c), so that the test compares the new path
 with what the package learned before it:
 
-    git worktree add /tmp/before 1eaac8c
-    PYTHONPATH=/tmp/before python tests/data/online_reference.py tests/data/online_reference.npz
+    git worktree add WORKTREE 1eaac8c
+    PYTHONPATH=WORKTREE python tests/data/online_reference.py tests/data/online_reference.npz
 
 With the NumPy update in the tree, ``model.numpy_update = False`` gives torch's update, which the test also checks.
 """
