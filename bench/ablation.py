@@ -14,6 +14,11 @@ evaluations) and, with ``--diagnostics-freq``, measuring the updates (``diagnost
     python bench/ablation.py gae_reinforce_tuned --screen stability --out docs/results/stability_1m/gae_reinforce_tuned \
         --timesteps 1000000 --eval-freq 10000 --eval-episodes 10 --final-episodes 50 --diagnostics-freq 10000
 
+The SAC entry's screen runs on the engine ``--sac-backend`` names (its ``report`` variant is ``sac_auto``):
+
+    python bench/ablation.py sac_tuned --sac-backend sbx --timesteps 100000 --eval-freq 1000 --eval-episodes 20 \
+        --final-episodes 50 --out docs/results/ablation_sac_100k
+
 All (variant, seed) runs share one pool of ``--workers`` processes (``reproduce``'s ``run_jobs``); a rerun
 skips the runs already there.
 """
@@ -71,14 +76,31 @@ def variants(tuned: str) -> dict[str, Variant]:
             "no VecNormalize": {"normalize": False},
             "no gradient clipping": {"max_grad_norm": None},
         },
+        # Each key of the candidate (Tianshou's SAC) back to the report's value (sac_auto.yml)
+        "sac_tuned": {
+            "learning rate 3e-4": {"learning_rate": 3e-4},
+            "1000 random steps, updates from step 500": {"start_steps": 1000, "learning_starts": 500},
+            "batch 512": {"batch_size": 512},
+            "50 gradient steps every 50 env steps": {"train_freq": 50, "gradient_steps": 50},
+            "alpha tuned automatically": {"ent_coef": "auto"},
+        },
     }[tuned]
-    # Changes tried on top of the tuned entry and not adopted (the issue's list)
+    # Changes tried on top of the tuned entry and not adopted (the issues' lists)
     tried = {
+        "sac_tuned": {
+            # The report's fixed temperature, against Tianshou's 0.2
+            "+ alpha 0.3": {"ent_coef": 0.3},
+            # Two gradient steps an env step: twice the update's compute
+            "+ 2 gradient steps an env step": {"gradient_steps": 2},
+            # Layer-normalised critics (an option of SBX's policy only: run with --sac-backend sbx)
+            "+ layer-normalised critics": {"policy_kwargs": "dict(net_arch=[256, 256], layer_norm=True)"},
+        },
+    }.get(tuned, {
         "+ gamma^t factor on the policy step": {"discounted_policy_gradient": True},
         "+ no time-limit bootstrap": {"handle_timeout_termination": False},
         "+ state-independent std": {"policy_kwargs": "dict(state_dependent_std=False)"},
         "+ initial std exp(-0.5)": {"policy_kwargs": "dict(log_std_init=-0.5)"},
-    }
+    })  # fmt: skip
     table: dict[str, Variant] = {"tuned": ("the tuned entry", tuned, {}), "report": ("the report's entry", algo, {})}
     for index, (change, overrides) in enumerate(undo.items()):
         table[f"undo{index}"] = (f"tuned, {change}", tuned, overrides)
@@ -254,6 +276,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--env", default="Hopper-v4", help="the task (default: Hopper-v4)")
     parser.add_argument("--diagnostics-freq", type=int, default=0, help="measure an update every N steps (0: none)")
+    parser.add_argument("--sac-backend", choices=("sb3", "sbx"), default="sb3", help="the engine of a SAC entry")
     args = parser.parse_args(argv)
 
     if args.screen == "ablation":
@@ -272,6 +295,7 @@ def main(argv: list[str] | None = None) -> int:
         seeds=tuple(args.seeds),
         eval_envs=args.eval_envs,
         diagnostics_freq=args.diagnostics_freq,
+        sac_backend=args.sac_backend,
     )
     protocols = {name: replace(base, rows=(row,), extra=overrides) for name, (_, row, overrides) in chosen.items()}
     # Each variant's folder gets its protocol.json; only its missing runs are run

@@ -93,13 +93,16 @@ _TUNED = (
              report=False),
     _variant("one_step_ac_online_tuned", "one_step_ac_online", "one-step actor-critic, online, tuned (16 envs x 1 step)"),
     _variant("one_step_ac_tuned", "one_step_ac", "one-step actor-critic, offline, tuned (1 env x 1 episode)"),
+    # Soft Q-learning with a squashed Gaussian actor and twin critics, as the report's: its schedule and step sizes
+    _variant("sac_tuned", "sac_auto", "SAC, tuned (1 gradient step a step, batch 256)"),
 )  # fmt: skip
-# The report's SAC on SBX's engine (JAX): the report's entries, results of their own
+# The SAC entries on SBX's engine (JAX): each entry's own config, results of their own
 _ENGINES = tuple(
-    _variant(f"{algo.name}_sbx", algo.name, f"{algo.label} (SBX engine)", engine="sbx", config=algo.name)
-    for algo in _REPORT
+    _variant(f"{algo.name}_sbx", algo.derives_from or algo.name, f"{algo.label} (SBX engine)", engine="sbx",
+             config=algo.config, report=algo.report is not None)
+    for algo in _REPORT + _TUNED
     if algo.family == SAC
-)
+)  # fmt: skip
 # SB3's own algorithms with their defaults, run under the same protocol (no config entry)
 _SB3 = tuple(
     Algo(cls.__name__.lower(), f"SB3 {cls.__name__} (its defaults)", SB3_BASELINE, cls)
@@ -135,10 +138,10 @@ def get(name: str, choices: tuple[str, ...] | None = None) -> Algo:
 
 
 def on_engine(name: str, engine: str) -> Algo:
-    """The record that runs ``name`` on the SAC ``engine`` (``name`` itself for a record of another family)."""
+    """The record that runs ``name`` on the SAC ``engine`` (``name`` itself for a record of another family): the one
+    of the same config entry."""
     algo = REGISTRY[name]
     if algo.family != SAC or algo.engine == engine:
         return algo
-    base = algo.derives_from or algo.name
     return next(other for other in REGISTRY.values() if other.family == SAC and other.engine == engine and
-                (other.derives_from or other.name) == base)  # fmt: skip
+                other.config == algo.config)  # fmt: skip

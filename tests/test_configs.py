@@ -11,7 +11,7 @@ from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
 from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC, registry
 from sb3_hopper.common.config import ConfigError, LinearSchedule, parse_kwargs
-from sb3_hopper.configs import config_dir, config_path, load_entry
+from sb3_hopper.configs import RunOptions, config_dir, config_path, load_entry
 from sb3_hopper.registry import REGISTRY, REPORT_NAMES, SAC, TUNED_NAMES
 
 ALGOS = registry.CONFIG_NAMES
@@ -70,9 +70,25 @@ def test_tuned_entry_trains_its_report_algorithm_and_differs_from_the_report(alg
     assert REGISTRY[algo].algo_class is REGISTRY[report_name].algo_class
     assert tuned.hyperparams.get("online") == report.hyperparams.get("online")  # the same variant
     assert tuned.raw != report.raw
-    # Tuned entries normalize; the statistics are part of what the entry trains
+    if REGISTRY[algo].family == SAC:  # SAC's entry: the report's, without normalization (test_the_tuned_sac_*)
+        return
+    # Tuned policy-gradient entries normalize; the statistics are part of what the entry trains
     model = tuned.make_model(seed=0)
     assert isinstance(model.get_vec_normalize_env(), VecNormalize) and model.env.num_envs == tuned.n_envs
+
+
+@pytest.mark.parametrize("engine", ["sb3", "sbx"])
+def test_the_tuned_sac_trains_a_few_hundred_steps_on_both_engines(engine):
+    if engine == "sbx":
+        pytest.importorskip("sbx")
+    # The entry's schedule on a short budget: random actions, then one gradient step of 256 after every env step
+    entry = load_entry("sac_tuned", "Hopper-v4", overrides={"buffer_size": 1000, "start_steps": 200,
+                                                            "learning_starts": 200}, engine=engine)  # fmt: skip
+    model = entry.make_model(options=RunOptions(engine=engine), seed=0).learn(300)
+    assert isinstance(model, REGISTRY[f"sac_tuned{'' if engine == 'sb3' else '_sbx'}"].algo_class)
+    assert model.backend == engine and model.num_timesteps == 300 and model._n_updates == 100
+    assert model.batch_size == 256 and model.lr_schedule(1.0) == pytest.approx(1e-3)
+    assert model.get_vec_normalize_env() is None and model.env.num_envs == 1
 
 
 @pytest.mark.parametrize(("algo", "env_id"), ENTRIES)
