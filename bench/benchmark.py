@@ -52,6 +52,20 @@ TARGETS: dict[str, list[tuple[str, float, str]]] = {
 }  # fmt: skip
 # What a target is checked against: the best tuned on-policy entry's final, or the REINFORCE entry's
 TARGET_ROWS = {"must": ON_POLICY_OURS, "goal": ON_POLICY_OURS, "REINFORCE": ("reinforce_tuned",)}
+# SAC beyond Hopper (issue 30): the tuned SAC entry at 100k steps a task, in docs/results/benchmark_sac_100k/ENV, under
+# Tianshou's evaluation schedule (10 test episodes every 5000 steps), beside the public SAC numbers at 100k
+SAC_FOLDERS = RESULTS / "benchmark_sac_100k"
+SAC_ROWS = ("sac_tuned_sbx", "sac_tuned")
+TIANSHOU_100K = (
+    "Tianshou SAC: the seed-mean at its last evaluation point <= 100k steps, from its per-seed curves, 10 seeds, v3"
+)
+CROSSQ = "CrossQ paper: CrossQ (not SAC), IQM of 10 seeds at 100k steps, read from its figure (± 5%)"
+SAC_PUBLIC: dict[str, list[tuple[str, str, float]]] = {
+    "Hopper": [("Tianshou SAC", TIANSHOU_100K, 2614), ("CrossQ", CROSSQ, 2450)],
+    "Walker2d": [("Tianshou SAC", TIANSHOU_100K, 1305), ("CrossQ", CROSSQ, 3260)],
+    "HalfCheetah": [("Tianshou SAC", TIANSHOU_100K, 6515), ("CrossQ", CROSSQ, 7310)],
+    "Ant": [("Tianshou SAC", TIANSHOU_100K, 1020), ("CrossQ", CROSSQ, 2390)],
+}
 BEGIN, END = "<!-- beyond-hopper: bench/benchmark.py -->", "<!-- /beyond-hopper -->"
 PAGE = "docs/results/benchmark.md"
 
@@ -157,6 +171,41 @@ def hopper_section() -> list[str]:
     return [*lines, ""]
 
 
+def sac_section() -> list[str]:
+    """The tuned SAC entry at 100k steps on each task (``docs/results/benchmark_sac_100k/ENV-v4``), beside the public
+    SAC numbers at that budget."""
+    lines = [
+        "## SAC at 100k steps",
+        "",
+        "The tuned SAC entry (`sac_tuned`, Hopper's settings on every task) at 100k steps, 10 deterministic evaluation "
+        "episodes every 5000 steps and at the start (Tianshou's schedule: its SAC is evaluated every 5000 steps over "
+        "10 episodes), best weights over 50 (`docs/results/benchmark_sac_100k/ENV-v4`, its commands in that folder's "
+        "README.md; a row names its engine). Hopper's row is the adopted entry's runs under the report's dense "
+        "protocol, that of its screen (`docs/results/tuned_sac_100k`: 20 episodes every 1000 steps), so its final is "
+        "the mean over its last 3000 steps, not 15,000.",
+        "",
+        "| task | row | best weights (50 episodes) | final (last 3 evaluations) | kept | normalized AUC | seeds | "
+        "worker-hours | public SAC at 100k |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for task in ("Hopper", *TASKS):
+        # Hopper's row: the adopted entry's 5 seeds under the report's dense protocol (its screen's)
+        folder = RESULTS / "tuned_sac_100k" if task == "Hopper" else SAC_FOLDERS / f"{task}-v4"
+        by_row = runs_of(folder)
+        if by_row:
+            write_table(folder)
+            write_plot(folder)
+        public = "; ".join(f"{source} {value:.0f}" for source, _, value in SAC_PUBLIC[task])
+        rows = [row for row in SAC_ROWS if by_row.get(row)] or [SAC_ROWS[0]]
+        for row in rows:
+            cells = row_line(f"{registry.REGISTRY[row].label} (`{row}`)", by_row.get(row, []))
+            lines.append(f"| {task}-v4 {cells} {public} |")
+    sources = sorted({(source, metric) for entries in SAC_PUBLIC.values() for source, metric, _ in entries})
+    lines += ["", "The public numbers' metrics (none of them is this protocol):", ""]
+    lines += [f"- {metric}." for _, metric in sources]
+    return [*lines, ""]
+
+
 def readme_table(found: dict[str, dict[str, list[dict[str, Any]]]]) -> str:
     lines = [
         "| task | ours: best on-policy final at 1M | best public on-policy number at 1M |",
@@ -191,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         section, found[task] = task_section(task)
         lines += section
     lines += hopper_section()
+    lines += sac_section()
     page = "\n".join(lines)
     (ROOT / PAGE).write_text(page)
     write_between(args.readme, BEGIN, END, readme_table(found))

@@ -27,11 +27,11 @@ def test_every_algorithm_has_a_file_with_hopper_and_other_mujoco_entries():
     for algo in REPORT_ALGOS:
         env_ids = set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text()))
         assert {"Hopper-v4", "Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5"} <= env_ids, algo
-    for algo in set(TUNED_ALGOS) - set(BENCHMARK_ALGOS):  # tuned on Hopper only
+    for algo in set(TUNED_ALGOS) - set(BENCHMARK_ALGOS) - {"sac_tuned"}:  # tuned on Hopper only
         assert set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text())) == {"Hopper-v4", "Hopper-v5"}, algo
 
 
-@pytest.mark.parametrize("algo", BENCHMARK_ALGOS)
+@pytest.mark.parametrize("algo", [*BENCHMARK_ALGOS, "sac_tuned"])
 def test_a_benchmark_entry_covers_every_task_and_v5_reuses_v4(algo):
     data = yaml.safe_load(config_path(algo).read_text())
     assert set(data) == {f"{task}-{version}" for task in TASKS for version in ("v4", "v5")}

@@ -8,7 +8,8 @@
 # (bench/ablation.py sac_tuned, under the report's dense protocol; docs/results/ablation_sac_100k):
 #   python bench/ablation.py sac_tuned --sac-backend sbx --timesteps 100000 --eval-freq 1000 \
 #       --eval-episodes 20 --final-episodes 50 --workers 2 --out docs/results/ablation_sac_100k
-# Tuned on Hopper-v4 only; Hopper-v5 reuses the entry.
+# Tuned on Hopper-v4; Hopper-v5 and the other tasks reuse the entry (untuned for them, until a screen there
+# shows a change that helps).
 # Zoo format (rl_zoo3). Numbers with an exponent need !!float (plain YAML reads 1e5 as a string).
 Hopper-v4: &tuned
   n_timesteps: !!float 1e5
@@ -34,3 +35,10 @@ Hopper-v4: &tuned
   policy_kwargs: 'dict(net_arch=[256, 256])'
 
 Hopper-v5: *tuned
+# The other tasks of the benchmark (docs/results/benchmark.md, its SAC section): Hopper's entry
+HalfCheetah-v4: *tuned
+HalfCheetah-v5: *tuned
+Walker2d-v4: *tuned
+Walker2d-v5: *tuned
+Ant-v4: *tuned
+Ant-v5: *tuned
