@@ -24,9 +24,11 @@ ROWS = (
     ("reinforce", "report_1m", "1M", "tuned_1m", "reinforce_tuned"),
     ("one_step_ac_online", "report_1m", "1M", "tuned_1m", "one_step_ac_online_tuned"),
     ("one_step_ac", "report_1m", "1M", "tuned_1m", "one_step_ac_tuned"),
-    ("sac_auto", "report_sac_100k", "100k", None, None),
-    ("sac_fixed", "report_sac_100k", "100k", None, None),
+    ("sac_auto", "report_sac_100k", "100k", "tuned_sac_100k", "sac_tuned_sbx"),
+    ("sac_fixed", "report_sac_100k", "100k", "tuned_sac_100k", "sac_tuned_sbx"),
 )
+# The report's SAC at a longer budget (issue 30: does the budget explain the gap?), on the SBX engine, 2 seeds a row
+LONG_SAC = ("report_sac_500k", "500k")
 # The dense 100k runs of the report's settings: the AUC over the report's budget
 AUC_FOLDERS = ("reproduce_onpolicy_100k", "report_sac_100k")
 # What a SAC run's engine is called in a cell (result.json's spec.options.engine)
@@ -84,6 +86,15 @@ def engine(runs: list[dict]) -> str:
     return f", {ENGINES[engines.pop()]} engine"
 
 
+def long_sac(row: str) -> str:
+    """The SAC row's cell at the longer budget (its SBX runs; a row without them says so)."""
+    folder, budget = LONG_SAC
+    runs = runs_of(folder, registry.on_engine(row, "sbx").name)
+    if not runs:
+        return f"{budget}: not run yet ({CLUSTER} runs 1M on a cluster)"
+    return f"{performance(folder, registry.on_engine(row, 'sbx').name)} at {budget}"
+
+
 def auc(row: str) -> str:
     for folder in AUC_FOLDERS:
         runs = [run for run in runs_of(folder, row) if run["timesteps"] < 200_000]
@@ -103,7 +114,7 @@ def table() -> str:
         record = registry.REGISTRY[row]
         assert record.report is not None
         report_perf, report_std, report_auc, report_auc_std = record.report
-        elsewhere = f"; 1M: not run on this machine ({CLUSTER})" if budget == "100k" else ""
+        elsewhere = f"; {long_sac(row)}" if record.family == registry.SAC else ""
         ours = f"{performance(folder, row)} at {budget}{elsewhere}"
         if tuned_row is None:
             tuned = "-"
