@@ -66,6 +66,12 @@ SAC_PUBLIC: dict[str, list[tuple[str, str, float]]] = {
     "HalfCheetah": [("Tianshou SAC", TIANSHOU_100K, 6515), ("CrossQ", CROSSQ, 7310)],
     "Ant": [("Tianshou SAC", TIANSHOU_100K, 1020), ("CrossQ", CROSSQ, 2390)],
 }
+# Every row is run to 5 seeds (0-4); why one has fewer
+SEEDS = 5
+FEWER_SEEDS = (
+    "Their other seeds are not run yet: the benchmark's runs are made over several sessions of 2 cores, a folder "
+    "committed as its runs complete (the plan and its cost: `docs/results/benchmark_1m/README.md`)."
+)
 BEGIN, END = "<!-- beyond-hopper: bench/benchmark.py -->", "<!-- /beyond-hopper -->"
 PAGE = "docs/results/benchmark.md"
 
@@ -122,6 +128,9 @@ def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]
     ]
     for row in ROWS:
         lines.append(row_line(f"{registry.REGISTRY[row].label} (`{row}`)", by_row.get(row, [])))
+    short = [f"`{row}` ({len(by_row.get(row, []))})" for row in ROWS if len(by_row.get(row, [])) < SEEDS]
+    if short:
+        lines += ["", f"Rows below {SEEDS} seeds: {', '.join(short)}. {FEWER_SEEDS}"]
     lines += ["", f"Public numbers at 1M steps ({task}; none of them is this protocol):", ""]
     lines += ["| source | return | metric |", "|---|---|---|"]
     lines += [f"| {source} | {value:.0f} | {metric} |" for source, metric, value in PUBLIC[task]]
@@ -182,7 +191,9 @@ def sac_section() -> list[str]:
         "10 episodes), best weights over 50 (`docs/results/benchmark_sac_100k/ENV-v4`, its commands in that folder's "
         "README.md; a row names its engine). Hopper's row is the adopted entry's runs under the report's dense "
         "protocol, that of its screen (`docs/results/tuned_sac_100k`: 20 episodes every 1000 steps), so its final is "
-        "the mean over its last 3000 steps, not 15,000.",
+        "the mean over its last 3000 steps, not 15,000. One difference of budget: Tianshou's script collects its "
+        "10,000 random steps before its trainer, whose step count starts after them (its 100k is 110k env steps); "
+        "ours are counted in the 100k.",
         "",
         "| task | row | best weights (50 episodes) | final (last 3 evaluations) | kept | normalized AUC | seeds | "
         "worker-hours | public SAC at 100k |",
