@@ -395,7 +395,9 @@ def _load_run(
             f"{str(model_path)!r} is not a {cls.__name__} model of this run ({type(error).__name__}: {error})"
         ) from None
     env = entry.make_env(0, n_envs=1, training=False, options=options)
-    if not (same_space(model.observation_space, env.observation_space) and same_space(model.action_space, env.action_space)):
+    fits = same_space(model.observation_space, env.observation_space) and same_space(model.action_space, env.action_space)
+    env.close()  # built to check the spaces only: the commands make their own
+    if not fits:
         raise ConfigError(
             f"{str(model_path)!r} does not fit its run's env {env_id}: its spaces are {model.observation_space} and "
             f"{model.action_space}, the env's {env.observation_space} and {env.action_space}"
