@@ -226,3 +226,26 @@ def test_a_non_finite_update_on_sbx_stops_and_keeps_the_finite_parameters(monkey
     with pytest.raises(NonFiniteLossError, match="became non-finite"):
         model.learn(20, reset_num_timesteps=False)
     assert model._finite() and _same(model.policy.actor_state.params, before)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_the_finite_check_finds_one_bad_number_in_any_network(value):
+    import jax
+
+    model = ReportSBXSAC("MlpPolicy", "Pendulum-v1", buffer_size=1000, **SMALL)
+    assert model._finite()
+    states = {"actor_state": "params", "qf_state": "target_params"}
+    for state_name, field in states.items():
+        state = getattr(model.policy, state_name)
+        leaves, treedef = jax.tree_util.tree_flatten(getattr(state, field))
+        for index in (0, len(leaves) - 1):  # the first and the last leaf of each tree, one number each
+            broken = list(leaves)
+            broken[index] = broken[index].at[(0,) * broken[index].ndim].set(value)
+            setattr(model.policy, state_name, state.replace(**{field: jax.tree_util.tree_unflatten(treedef, broken)}))
+            assert not model._finite(), (state_name, field, index)
+        setattr(model.policy, state_name, state)
+    coefficient = model.ent_coef_state
+    model.ent_coef_state = coefficient.replace(params=jax.tree_util.tree_map(lambda leaf: leaf * value, coefficient.params))
+    assert not model._finite()
+    model.ent_coef_state = coefficient
+    assert model._finite()

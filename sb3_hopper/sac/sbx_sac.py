@@ -16,7 +16,7 @@ try:
 except ImportError as error:
     raise missing(error, "jax", "the SBX engine of the report's SAC") from None
 
-__all__ = ["WEIGHT_INITS", "ReportSBXSAC", "torch_like_init"]
+__all__ = ["WEIGHT_INITS", "ReportSBXSAC", "all_finite", "torch_like_init"]
 
 # "flax": Flax's Dense default (lecun_normal weights, zero biases); "torch": PyTorch's nn.Linear default, as SB3's SAC
 WEIGHT_INITS = ("flax", "torch")
@@ -43,6 +43,14 @@ def torch_like_init(params: Any, rng: np.random.Generator) -> Any:
     if isinstance(params, dict):
         return {key: torch_like_init(value, rng) for key, value in params.items()}
     return params
+
+
+@jax.jit
+def all_finite(trees: Any) -> jax.Array:
+    """Whether every leaf of ``trees`` is finite: one compiled call (and one read back) for all of them, where a check
+    leaf by leaf costs a dispatch and a read back each (22 for the report's networks, after every update)."""
+    leaves = jax.tree_util.tree_leaves(trees)
+    return jnp.all(jnp.stack([jnp.all(jnp.isfinite(leaf)) for leaf in leaves]))
 
 
 class ReportSBXSAC(ReportPreset, SBXSAC):
@@ -101,7 +109,7 @@ class ReportSBXSAC(ReportPreset, SBXSAC):
     def _finite(self) -> bool:
         trees = (self.policy.actor_state.params, self.policy.qf_state.params, self.policy.qf_state.target_params,
                  self.ent_coef_state.params)  # fmt: skip
-        return all(bool(jnp.isfinite(leaf).all()) for tree in trees for leaf in jax.tree_util.tree_leaves(tree))
+        return bool(all_finite(trees))
 
     def _setup_model(self) -> None:
         # SBX builds the policy only when there is none: on load, the saved one is already there, trained, and must
