@@ -17,7 +17,7 @@ import numpy as np
 from report_table import write_between
 
 from sb3_hopper import registry
-from sb3_hopper.experiments.report import KEPT, load_runs, row_label, write_plot, write_table
+from sb3_hopper.experiments.report import KEPT, load_curve, load_runs, row_label, write_plot, write_table
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
@@ -66,6 +66,15 @@ SAC_PUBLIC: dict[str, list[tuple[str, str, float]]] = {
     "HalfCheetah": [("Tianshou SAC", TIANSHOU_100K, 6515), ("CrossQ", CROSSQ, 7310)],
     "Ant": [("Tianshou SAC", TIANSHOU_100K, 1020), ("CrossQ", CROSSQ, 2390)],
 }
+# Where the untrained policy already scores near a target (its evaluation at step 0)
+UNTRAINED = {
+    "Ant": (
+        "An Ant that stands still collects the healthy reward, 1 a step for 1000 steps, so a deterministic untrained "
+        "policy scores about 1000 here: the REINFORCE target (537) is below it and says nothing about learning on "
+        "Ant; read Ant's rows by how far they rise above it. Tianshou's on-policy numbers are of sampled actions, "
+        "on v3, whose reward also subtracts contact costs (v4's default leaves them out)."
+    ),
+}
 # Every row is run to 5 seeds (0-4); why one has fewer
 SEEDS = 5
 FEWER_SEEDS = (
@@ -108,6 +117,21 @@ def row_line(label: str, runs: list[dict[str, Any]]) -> str:
     )
 
 
+def untrained_line(task: str, folder: Path, by_row: dict[str, list[dict[str, Any]]]) -> str:
+    """What the policy scores before any update (the evaluation at step 0, mean over every run of the folder): the
+    floor a learning curve starts from, which a return target should be read against."""
+    starts = [float(load_curve(folder, row, run["seed"])[1][0]) for row, runs in by_row.items() for run in runs]
+    if not starts:
+        return f"The untrained policy's score on {task}-v4: not run yet."
+    line = (
+        f"The untrained policy's score (the evaluation at step 0, over the {len(starts)} runs above): "
+        f"{np.mean(starts):.1f} (from {min(starts):.1f} to {max(starts):.1f})."
+    )
+    if task in UNTRAINED:
+        line += f" {UNTRAINED[task]}"
+    return line
+
+
 def best_ours(by_row: dict[str, list[dict[str, Any]]], rows: tuple[str, ...]) -> tuple[str, float] | None:
     """The row of ``rows`` with the highest mean final, and that final (None: none of them has runs)."""
     scored = [(row, final(by_row[row])) for row in rows if by_row.get(row)]
@@ -134,6 +158,7 @@ def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]
     lines += ["", f"Public numbers at 1M steps ({task}; none of them is this protocol):", ""]
     lines += ["| source | return | metric |", "|---|---|---|"]
     lines += [f"| {source} | {value:.0f} | {metric} |" for source, metric, value in PUBLIC[task]]
+    lines += ["", untrained_line(task, folder, by_row)]
     lines += ["", "Targets (the final of our entries against the issue's targets):", ""]
     anchor = f"{final(by_row['ppo_zoo']):.0f}" if by_row.get("ppo_zoo") else "not run yet"
     for name, value, what in TARGETS[task]:
