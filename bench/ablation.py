@@ -94,6 +94,9 @@ def variants(tuned: str) -> dict[str, Variant]:
             "+ 2 gradient steps an env step": {"gradient_steps": 2},
             # Layer-normalised critics (an option of SBX's policy only: run with --sac-backend sbx)
             "+ layer-normalised critics": {"policy_kwargs": "dict(net_arch=[256, 256], layer_norm=True)"},
+            # PyTorch's initialisation of the networks, SB3's (an option of the SBX engine only): on the report's entry
+            # it gave +796 best weights over Flax's default, 5 seeds, p = 0.21 (docs/results/sbx_init.md)
+            "+ PyTorch's initialisation (weight_init='torch')": {"weight_init": "torch"},
         },
     }.get(tuned, {
         "+ gamma^t factor on the policy step": {"discounted_policy_gradient": True},
