@@ -1,6 +1,7 @@
 """sb3-hopper reproduce: every file on tiny budgets, resume without recomputing, table/plot rebuilt identically."""
 
 import json
+import types
 from pathlib import Path
 
 import numpy as np
@@ -158,6 +159,16 @@ def test_dry_run_prints_the_plan(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "reinforce: 2 runs" in out and "estimated" in out and "100000 steps per run" in out
     assert not (tmp_path / "runs").exists()
+
+
+def test_the_estimate_counts_the_steps_a_rollout_takes(monkeypatch):
+    # rl_zoo3's PPO on Hopper-v4 collects a rollout of 512 steps: learn(600) takes 1024 steps, each timed
+    import sb3_hopper.experiments.reproduce as module
+
+    clock = iter([0.0, 2.0])  # the module's clock, read twice: before and after the timed learn
+    monkeypatch.setattr(module, "time", types.SimpleNamespace(perf_counter=lambda: next(clock)))
+    protocol = module.Protocol(env_id="Hopper-v4", rows=("ppo_zoo",), seeds=(0,), timesteps=10_000)
+    assert module.calibrate(protocol) == {"ppo_zoo": 1024 / 2.0}
 
 
 @pytest.mark.parametrize(

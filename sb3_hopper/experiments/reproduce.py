@@ -272,7 +272,12 @@ def folder_lock(out: Path) -> Iterator[None]:
 
 
 def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
-    """Training steps per second of each row on a short run (SAC with its updates starting at once)."""
+    """
+    Training steps per second of each row on a short run (SAC with its updates starting at once).
+
+    The rate counts the steps the run took (``num_timesteps``), not ``steps``: an on-policy model collects whole
+    rollouts, so ``learn(steps)`` takes up to a rollout more (PPO's 512-step rollout, 1024 steps for 600).
+    """
     one_thread()
     rates = {}
     for row in protocol.rows:
@@ -281,9 +286,9 @@ def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
             spec = replace(spec, overrides={**spec.overrides, "start_steps": 100, "learning_starts": 100})
         _, _, model = build(spec)
         model.learn(100)
-        start = time.perf_counter()
+        before, start = model.num_timesteps, time.perf_counter()
         model.learn(steps, reset_num_timesteps=False)
-        rates[row] = steps / (time.perf_counter() - start)
+        rates[row] = (model.num_timesteps - before) / (time.perf_counter() - start)
     return rates
 
 
