@@ -163,12 +163,10 @@ def test_dry_run_prints_the_plan(tmp_path, capsys):
 
 def test_the_estimate_counts_the_steps_a_rollout_takes(monkeypatch):
     # rl_zoo3's PPO on Hopper-v4 collects a rollout of 512 steps: learn(600) takes 1024 steps, each timed
-    import sb3_hopper.experiments.reproduce as module
-
     clock = iter([0.0, 2.0])  # the module's clock, read twice: before and after the timed learn
-    monkeypatch.setattr(module, "time", types.SimpleNamespace(perf_counter=lambda: next(clock)))
-    protocol = module.Protocol(env_id="Hopper-v4", rows=("ppo_zoo",), seeds=(0,), timesteps=10_000)
-    assert module.calibrate(protocol) == {"ppo_zoo": 1024 / 2.0}
+    monkeypatch.setattr(reproduce_module, "time", types.SimpleNamespace(perf_counter=lambda: next(clock)))
+    protocol = Protocol(env_id="Hopper-v4", rows=("ppo_zoo",), seeds=(0,), timesteps=10_000)
+    assert reproduce_module.calibrate(protocol) == {"ppo_zoo": 1024 / 2.0}
 
 
 @pytest.mark.parametrize(
