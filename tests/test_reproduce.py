@@ -172,7 +172,7 @@ def test_the_estimate_counts_the_steps_a_rollout_takes(monkeypatch):
 @pytest.mark.parametrize(
     "override, message",
     [
-        ("weight_init=torch", "override weight_init='torch' is taken by none of the rows reinforce, sac_auto"),
+        ("qf_learning_rate=0.001", "override qf_learning_rate=0.001 is taken by none of the rows reinforce, sac_auto"),
         ("max_grad_norm=-1", "max_grad_norm=-1 is invalid: expected a positive number or None"),
     ],
     ids=["taken by no row", "rejected by a class"],

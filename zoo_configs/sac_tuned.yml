@@ -33,6 +33,10 @@ Hopper-v4: &tuned
   # A fixed temperature of 0.2, Tianshou's (the report's rows: auto, and a fixed 0.3)
   ent_coef: 0.2
   policy_kwargs: 'dict(net_arch=[256, 256])'
+  # PyTorch's initialisation (nn.Linear: weights and biases uniform in +-1/sqrt(fan_in)) on both engines: SB3's
+  # draws it anyway, and on SBX it replaces Flax's lecun_normal weights and zero biases. The screen's try3, 3 seeds:
+  # final 2015 +- 959 and normalized AUC 725 +- 323, all 3 kept, against Flax's 1466 +- 225, 652 +- 35, none kept
+  weight_init: 'torch'
 
 Hopper-v5: *tuned
 # The other tasks of the benchmark (docs/results/benchmark.md, its SAC section): Hopper's entry

@@ -2,6 +2,8 @@ from typing import Any
 
 import torch as th
 from stable_baselines3 import SAC
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_hopper.sac.preset import FIXED_ALPHA, ReportPreset
 
@@ -44,12 +46,24 @@ class ReportSAC(ReportPreset, SAC):
     :param target_entropy: target entropy when learning ``ent_coef`` (``"auto"``: ``-dim(action space)``)
     :param policy_kwargs: additional arguments to be passed to the policy on creation
         (default: ``net_arch=[256, 256]``)
+    :param weight_init: the networks' initialisation: only ``"torch"``, PyTorch's ``nn.Linear`` default, which SB3
+        draws anyway. Accepted so that one entry can name it for both engines (the SBX engine's class also takes
+        ``"flax"``; ``sac_tuned.yml`` names ``"torch"``)
     :param kwargs: every other argument of SB3's ``SAC``, passed on unchanged
     """
 
     # The arguments and the start-steps split are ReportPreset's, shared with the SBX engine's class
 
     BACKEND = "sb3"
+
+    def __init__(self, policy: str | type[BasePolicy], env: GymEnv | str, *, weight_init: str = "torch", **kwargs: Any):
+        if weight_init != "torch":
+            raise ValueError(
+                f"weight_init={weight_init!r} is invalid for SB3's engine: it accepts only 'torch' (PyTorch's "
+                "initialisation, which SB3 draws); 'flax' is the SBX engine's (--sac-backend sbx)"
+            )
+        self.weight_init = weight_init
+        super().__init__(policy, env, **kwargs)
 
     def _log_ent_coef(self) -> th.Tensor | None:
         """The learned log temperature (None with a fixed ``ent_coef``)."""
