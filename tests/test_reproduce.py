@@ -92,6 +92,9 @@ def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
     (tmp_path / "protocol.json").write_text(json.dumps(folder))
     with pytest.raises(reproduce_module.ReproduceError, match=r"entry key gamma: 0.5 -> 0.99"):
         reproduce_module.plan(protocol, tmp_path)
+    # The dry run refuses it as the run does (it had counted the run as done: "0 runs to do")
+    with pytest.raises(reproduce_module.ReproduceError, match=r"entry key gamma: 0.5 -> 0.99"):
+        reproduce_module.dry_run(protocol, tmp_path, workers=1, echo=lambda _: None)
     # Its table does not give it today's label alone: the label is the entry's as it reads now
     label = "REINFORCE without GAE, made with an earlier version of the entry (gamma=0.5)"
     assert row_label("reinforce", load_runs(tmp_path), None, tmp_path) == label

@@ -145,6 +145,19 @@ def plan(
     A run without ``config.yml`` (made before it was written) is reused with a warning that its entry is unchecked,
     and with ``redo`` done again.
     """
+    todo, reused, aside = survey(protocol, out, redo, echo)
+    for folder in aside:
+        target = out / "superseded" / time.strftime("%Y%m%d-%H%M%S") / folder.relative_to(out / "runs")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(folder, target)
+    return todo, reused
+
+
+def survey(
+    protocol: Protocol, out: Path, redo: bool = False, echo: Callable[[str], None] = print
+) -> tuple[list[tuple[str, int]], list[dict[str, Any]], list[Path]]:
+    """:func:`plan`'s checks and answer, with nothing moved: the runs to do, the results to reuse, and the run folders
+    that ``plan`` moves to ``superseded/`` (what ``--dry-run`` reports is what the run itself would do)."""
     record = ours(out)
     if record is not None and (out / "runs").is_dir():
         try:
@@ -207,11 +220,7 @@ def plan(
             f"warning: {count} runs of {row} in {out} record no entry keys (made before config.yml): they are reused as "
             "runs of the entry as it reads now, unchecked; --redo trains them again"
         )
-    for folder in aside:
-        target = out / "superseded" / time.strftime("%Y%m%d-%H%M%S") / folder.relative_to(out / "runs")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(folder, target)
-    return todo, reused
+    return todo, reused, aside
 
 
 def _refused(out: Path, folder: Protocol | None, protocol: Protocol, redo: bool) -> list[str]:
@@ -493,14 +502,8 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
 def dry_run(protocol: Protocol, out: Path, workers: int | None, echo: Callable[[str], None] = print) -> None:
     """Print the runs still to do and an estimate of their training time from a short calibration."""
     check_protocol(protocol)
-    record = ours(out)
-    _refused(out, record_protocol(record) if record is not None else None, protocol, redo=False)
-    todo = [
-        (row, seed)
-        for row in protocol.rows
-        for seed in protocol.seeds
-        if load_result(run_dir(out, result_row(row, protocol), seed))[0] is None
-    ]
+    # The real run's checks, nothing moved: a run of an earlier entry or another protocol is refused here as there
+    todo, _, _ = survey(protocol, out, redo=False, echo=echo)
     n_workers = workers or os.cpu_count() or 1
     echo(f"env {protocol.env_id}; {protocol.timesteps} steps per run; evaluation: {protocol.eval_episodes} episodes every "
          f"{protocol.eval_freq} steps and at the start; best weights: {protocol.final_episodes} episodes")  # fmt: skip
