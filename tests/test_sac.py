@@ -123,10 +123,22 @@ def test_the_presets_arguments_written_once_reach_sb3s_sac():
     ({"batch_size": 0}, r"batch_size=0 is invalid: expected an integer >= 1"),
     ({"buffer_size": 2.5}, r"buffer_size=2.5 is invalid"),
     ({"gradient_steps": -2}, r"gradient_steps=-2 is invalid"),  # 0 is SB3's "collect without training": accepted
+    # The SBX engine's other initialisation: SB3's engine draws PyTorch's only (sac_tuned.yml names it for both)
+    ({"weight_init": "flax"}, r"weight_init='flax' is invalid for SB3's engine: it accepts only 'torch'"),
 ])  # fmt: skip
 def test_bad_arguments_are_refused_before_any_env(kwargs, message):
     with pytest.raises(ValueError, match=message):
         ReportSAC("MlpPolicy", "NoSuchEnv-v0", **kwargs)  # refused before the env id is even looked up
+
+
+def test_weight_init_torch_is_sb3s_own_initialisation(tmp_path):
+    # Accepted, recorded and saved; the networks are drawn as without it (the same seed, the same parameters)
+    named = ReportSAC("MlpPolicy", "Pendulum-v1", buffer_size=100, seed=0, weight_init="torch")
+    plain = ReportSAC("MlpPolicy", "Pendulum-v1", buffer_size=100, seed=0)
+    named.save(tmp_path / "model")
+    assert named.weight_init == "torch" and ReportSAC.load(tmp_path / "model").weight_init == "torch"
+    for (name, value), other in zip(named.policy.state_dict().items(), plain.policy.state_dict().values(), strict=True):
+        assert th.equal(value, other), name
 
 
 def test_a_discrete_action_space_is_a_sentence():

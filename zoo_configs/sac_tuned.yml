@@ -1,7 +1,7 @@
 # ReportSAC (or ReportSBXSAC with --sac-backend sbx), tuned for Hopper at 100k steps (sb3-hopper's own
 # settings, not the report's): the report's entries are sac_auto.yml and sac_fixed.yml. Still SAC: soft
 # Q-learning, a squashed Gaussian actor, twin critics with Polyak-averaged targets, the report's 256 x 256
-# networks; what changes is the update schedule and its step sizes.
+# networks; what changes is the update schedule, its step sizes and the networks' initialisation.
 # The candidate is Tianshou's SAC for MuJoCo (examples/mujoco/mujoco_sac.py: actor and critic learning rates
 # 1e-3, batch 256, 10,000 random steps first, one update per env step, fixed alpha 0.2), the best public SAC at
 # 100k on Hopper (final 2614, normalized AUC 1009). Each key is then undone alone in the leave-one-out screen
