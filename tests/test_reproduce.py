@@ -78,6 +78,24 @@ def test_a_row_made_with_overrides_is_labelled_with_them(tmp_path):
     assert any(line.startswith("| one-step actor-critic, offline | 1 |") for line in lines)
 
 
+def test_the_table_names_the_libraries_and_the_runs_made_with_another_release(tmp_path):
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",)})
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    line = next(line for line in write_table(tmp_path).splitlines() if line.startswith("Libraries of the runs: "))
+    versions = json.loads((tmp_path / "runs" / "reinforce" / "seed0" / "result.json").read_text())["versions"]
+    assert f"mujoco {versions['mujoco']}" in line and f"torch {versions['torch']}" in line and "differ" not in line
+    # Seed 1 made with another MuJoCo: still counted (the protocol is the same), and the table says which run had which
+    path = tmp_path / "runs" / "reinforce" / "seed1" / "result.json"
+    result = json.loads(path.read_text())
+    result["versions"]["mujoco"] = "0.0.1"
+    path.write_text(json.dumps(result))
+    table = write_table(tmp_path)
+    assert f"The runs differ in mujoco: {versions['mujoco']} (reinforce seed 0); 0.0.1 (reinforce seed 1)." in table
+    shared = table.split("Libraries of the runs: ")[1].split(". The runs differ")[0]
+    assert "mujoco" not in shared and f"torch {versions['torch']}" in shared  # not among those all runs share
+    assert "| REINFORCE without GAE | 2 |" in table
+
+
 def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
     protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
     reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)

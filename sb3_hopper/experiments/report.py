@@ -134,7 +134,30 @@ def _header(found: FolderRuns, runs: list[dict[str, Any]]) -> list[str]:
         f"deterministic episodes every {fields['eval_freq']} steps and at the start{_batched(fields)}; "
         f"performance = the best weights of a run over {fields['final_episodes']} episodes.",
         "",
+        *_libraries(runs),
     ]
+
+
+def _libraries(runs: list[dict[str, Any]]) -> list[str]:
+    """
+    The line of a table that names the library versions its runs were made with (each run's ``versions``), and, for a
+    library whose version differs between runs, which runs had which: a MuJoCo or torch release can change the numbers
+    a seed gives, so a row averaged over two of them says so rather than passing for one. No line where no run records
+    its versions (runs of before the record).
+    """
+    seen: dict[str, dict[str, list[str]]] = {}  # library -> version -> the runs ("row seed S")
+    for run in runs:
+        for library, version in (run.get("versions") or {}).items():
+            seen.setdefault(library, {}).setdefault(str(version), []).append(f"{run['row']} seed {run['seed']}")
+    if not seen:
+        return []
+    same = [f"{library} {next(iter(versions))}" for library, versions in sorted(seen.items()) if len(versions) == 1]
+    line = "Libraries of the runs: " + (", ".join(same) if same else "-") + "."
+    for library, versions in sorted(seen.items()):
+        if len(versions) > 1:
+            made = "; ".join(f"{version} ({', '.join(names)})" for version, names in versions.items())
+            line += f" The runs differ in {library}: {made}."
+    return [line, ""]
 
 
 def _left_out(found: FolderRuns) -> list[str]:
