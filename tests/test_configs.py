@@ -269,3 +269,17 @@ def test_a_wrapper_must_be_a_gymnasium_wrapper_and_trust_is_explicit(tmp_path):
         load_entry("reinforce", "Hopper-v4", path)
     (callback,) = load_entry("reinforce", "Hopper-v4", path, trusted=["envs"]).make_callbacks()
     assert type(callback).__name__ == "InterruptAt"
+
+
+def test_a_linear_schedule_ends_at_zero_when_the_last_rollout_goes_past_the_budget():
+    # 4 rollouts of 32 steps for a budget of 100: SB3 gives the last update a progress remaining of 1 - 128/100 < 0,
+    # which rl_zoo3's schedule makes a negative learning rate (a step up the loss)
+    from sb3_hopper import GAEReinforce
+
+    assert LinearSchedule(1e-3)(-0.28) == 0.0 and LinearSchedule(1e-3)(0.25) == pytest.approx(2.5e-4)
+    model = GAEReinforce("MlpPolicy", "Pendulum-v1", n_steps=32, learning_rate=LinearSchedule(1e-3),
+                         critic_learning_rate=LinearSchedule(2e-3), seed=0)  # fmt: skip
+    model.learn(100)
+    assert model.num_timesteps == 128 and model._current_progress_remaining < 0
+    for optimizer in (model.policy.optimizer, model.critic_optimizer):
+        assert [group["lr"] for group in optimizer.param_groups] == [0.0]

@@ -94,13 +94,18 @@ class ConfigError(ValueError):
 
 
 class LinearSchedule:
-    """``lin_<value>``: the value times the progress remaining (from 1 to 0), as rl_zoo3's linear schedule."""
+    """
+    ``lin_<value>``: the value times the progress remaining (from 1 to 0), as rl_zoo3's linear schedule, and 0 below
+    it. The last rollout of an on-policy ``learn`` goes past ``total_timesteps`` where they are not a multiple of the
+    rollout (1M steps in rollouts of 8 x 32: 1,000,192 steps), and SB3 then gives the last update a progress remaining
+    below 0 (-0.000192): rl_zoo3's schedule makes that a negative learning rate, a step up the loss.
+    """
 
     def __init__(self, initial_value: float):
         self.initial_value = initial_value
 
     def __call__(self, progress_remaining: float) -> float:
-        return progress_remaining * self.initial_value
+        return max(progress_remaining, 0.0) * self.initial_value
 
     def __repr__(self) -> str:
         return f"LinearSchedule({self.initial_value})"
