@@ -9,6 +9,7 @@ check rows come from ``docs/results/benchmark_1m/ENV-v5``.
 """
 
 import argparse
+import csv
 import sys
 from pathlib import Path
 from typing import Any
@@ -55,6 +56,11 @@ TARGET_ROWS = {"must": ON_POLICY_OURS, "goal": ON_POLICY_OURS, "REINFORCE": ("re
 # SAC beyond Hopper (issue 30): the tuned SAC entry at 100k steps a task, in docs/results/benchmark_sac_100k/ENV, under
 # Tianshou's evaluation schedule (10 test episodes every 5000 steps), beside the public SAC numbers at 100k
 SAC_FOLDERS = RESULTS / "benchmark_sac_100k"
+# The diagnostics runs (benchmark_1m/diagnostics/ENV): how often they measure an update, where the page's ranges start
+# (past the first rollouts' transient) and how many last evaluations show the curve's swings
+DIAGNOSTICS_FREQ = 50_000
+DIAGNOSTICS_FROM = 100_000
+LAST_EVALUATIONS = 20
 SAC_ROWS = ("sac_tuned_sbx", "sac_tuned")
 TIANSHOU_100K = (
     "Tianshou SAC: the seed-mean at its last evaluation point <= 100k steps, from its per-seed curves, 10 seeds, v3"
@@ -174,6 +180,7 @@ def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]
     if by_row:
         figure = (folder / "learning_curves.png").relative_to(RESULTS)
         lines += ["", f"![{task}-v4 learning curves]({figure.as_posix()})"]
+    lines += diagnostics_lines(task)
     for algo in ON_POLICY_OURS:
         screen = SCREENS / f"{task}-v4" / algo / "ablation.md"
         if screen.is_file():  # the screen's table as bench/ablation.py wrote it, its variants' folders beside it
@@ -181,6 +188,49 @@ def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]
             lines += ["", f"Screen of `{algo}` on {task}-v4 (`{where}`, its command in `screen_1m/README.md`):", ""]
             lines += [line for line in screen.read_text().splitlines() if line.startswith("|")]
     return [*lines, ""], by_row
+
+
+def diagnostics_lines(task: str) -> list[str]:
+    """
+    What ``--diagnostics-freq`` measured on the tuned GAE entry of ``task``, seed 0 (``benchmark_1m/diagnostics/ENV``,
+    a run of its own, under the benchmark's protocol): the policy's std, its action means against the bounds, the KL of
+    an update, the critic's explained variance and the learning rate, beside the evaluation curve's swings. The facts
+    a missed target is read against (none: no such run).
+    """
+    folder = FOLDERS / "diagnostics" / f"{task}-v4"
+    row = "gae_reinforce_tuned"
+    runs = runs_of(folder).get(row, [])
+    if not runs:
+        return []
+    run = runs[0]
+    path = folder / "runs" / row / f"seed{run['seed']}" / "diagnostics.csv"
+    with open(path, newline="") as file:
+        measured = [{key: float(value) for key, value in line.items() if value != ""} for line in csv.DictReader(file)]
+    later = [line for line in measured if line["timesteps"] >= DIAGNOSTICS_FROM]
+    steps, returns = load_curve(folder, row, run["seed"])
+    last = returns[-LAST_EVALUATIONS:]
+    peak = int(np.argmax(returns))
+    where = folder.relative_to(RESULTS).as_posix()
+    figure = f"{where}/diagnostics_{row}.png"
+
+    def span(key: str, lines: list[dict[str, float]], digits: int = 2) -> str:
+        values = [line[key] for line in lines if key in line]
+        return f"{min(values):.{digits}g}-{max(values):.{digits}g}"
+
+    return [
+        "",
+        f"Diagnostics of `{row}` on {task}-v4 (`{where}`: seed {run['seed']}, a run of its own under this protocol with "
+        f"`--diagnostics-freq {DIAGNOSTICS_FREQ}`; best weights {run['performance']:.0f}, final {run['final']:.0f}). "
+        f"From {DIAGNOSTICS_FROM // 1000}k steps on: the policy's std (mean over states) {span('std_mean', later)}; "
+        f"the fraction of action means outside the bounds at most {max(line['out_of_bounds'] for line in later):.2g}; "
+        f"the KL of an update: median {np.median([line['kl'] for line in later]):.2g}, at most "
+        f"{max(line['kl'] for line in later):.2g}; the critic's explained variance {span('explained_variance', later)}; "
+        f"the learning rate {measured[0]['learning_rate']:.2g} at the start, decayed linearly. The evaluation curve peaks at "
+        f"{returns[peak]:.0f} ({int(steps[peak]) // 1000}k steps), and over its last {LAST_EVALUATIONS} evaluations "
+        f"ranges over {min(last):.0f}-{max(last):.0f}.",
+        "",
+        f"![{task}-v4 diagnostics of {row}]({figure})",
+    ]
 
 
 def hopper_section() -> list[str]:
