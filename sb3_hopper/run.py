@@ -438,8 +438,11 @@ def run(
             )
         all_callbacks += callbacks
         start = time.perf_counter()
+        # A checkpoint written at the end of learn() (a stop came in the final evaluation): the training is whole, even
+        # where a callback ended it before the budget
+        trained = resume is not None and bool(resume[1].get("finished", False))
         try:
-            if timesteps > model.num_timesteps:
+            if timesteps > model.num_timesteps and not trained:
                 model.learn(
                     timesteps - model.num_timesteps,  # all of it, or what a resumed run has left
                     callback=CallbackList(all_callbacks),

@@ -173,3 +173,29 @@ def test_a_killed_reproduce_resumes_the_run_at_its_checkpoint(tmp_path):
     assert result["resumed"][0]["timesteps"] >= 8000 and result["resumed"][0]["interrupted"] is None
     timesteps = np.load(out / "runs" / "gae_reinforce" / "seed0" / "evaluations.npz")["timesteps"]
     assert timesteps.tolist() == list(range(0, 20001, 2000))
+
+
+@pytest.mark.parametrize("algo", ["gae_reinforce", "sac_auto"])
+def test_a_run_stopped_in_its_final_evaluation_keeps_its_training(tmp_path, algo, monkeypatch):
+    import sb3_hopper.run as run_module
+
+    folder = tmp_path / "run"
+    evaluate = run_module.evaluate_policy
+
+    def stopped(*args, **kwargs):  # SIGTERM in the final evaluation, after the whole budget is trained
+        raise run_module.Interrupted(signal.SIGTERM)
+
+    monkeypatch.setattr(run_module, "evaluate_policy", stopped)
+    with pytest.raises(run_module.Interrupted):
+        run(_spec(algo), folder)
+    saved = checkpoint.read(checkpoint.find(folder))
+    assert saved["timesteps"] == 1200 and saved["finished"]  # the trained model, not the one of 800 steps
+    monkeypatch.setattr(run_module, "evaluate_policy", evaluate)
+    seen = _Seen()
+    result = run(_spec(algo), folder, callbacks=[seen])
+    assert seen.start is None  # no learn() again: straight to the final evaluation
+    (resumed,) = result["resumed"]
+    assert resumed["timesteps"] == 1200 and resumed["interrupted"]["signal"] == "SIGTERM"
+    assert result["timesteps"] == 1200 and result["evaluations"] == 7
+    assert np.load(folder / "evaluations.npz")["timesteps"].tolist() == list(range(0, 1201, 200))
+    assert checkpoint.find(folder) is None

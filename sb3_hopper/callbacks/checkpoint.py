@@ -13,7 +13,9 @@ the moment between them), so a kill at any moment leaves a whole checkpoint: :fu
 or ``checkpoint.old/`` where the kill came between the renames.
 
 Checkpoints are taken at the start of a rollout, right after an update: an on-policy model's rollout buffer is
-then empty and an off-policy model has stored every transition so far. What a resumed run does not restore is the
+then empty and an off-policy model has stored every transition so far. One more is taken at the end of ``learn()``
+(``finished`` in its ``checkpoint.json``), before the run's final evaluation of 50 episodes or so: a run stopped in
+that evaluation resumes into it, without training again. What a resumed run does not restore is the
 training envs' own state: they start new episodes (from the run's seed and the timestep of the checkpoint), as
 SB3's ``learn`` after ``load`` does, so a resumed run is not the same, step for step, as one never stopped.
 """
@@ -121,12 +123,18 @@ class RunCheckpoint(BaseCallback):
     def _on_step(self) -> bool:
         return True
 
+    def _on_training_end(self) -> None:
+        # The trained model, before the run's final evaluation: a stop there resumes into that evaluation alone, where
+        # it would train again from the last checkpoint (up to checkpoint_freq steps, or the whole budget before one)
+        self.save(finished=True)
+
     def seconds(self) -> float:
         """Training seconds of the run so far (those before this ``learn()`` and this one's)."""
         return self.seconds_before + time.perf_counter() - self._start
 
-    def save(self) -> None:
-        """Write the checkpoint of now, whole (``checkpoint.tmp/``, then two renames)."""
+    def save(self, finished: bool = False) -> None:
+        """Write the checkpoint of now, whole (``checkpoint.tmp/``, then two renames); ``finished``: the one at the end of
+        ``learn()``, recorded as such (``checkpoint.json``'s ``finished``), from which a run resumes without training."""
         model = self.model
         work = self.folder / f"{CHECKPOINT}.tmp"
         shutil.rmtree(work, ignore_errors=True)
@@ -162,6 +170,7 @@ class RunCheckpoint(BaseCallback):
             "timesteps": int(model.num_timesteps),
             "train_seconds": round(self.seconds(), 1),
             "evaluation": evaluation,
+            "finished": finished,
             "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }
         (work / "checkpoint.json").write_text(json.dumps(record, indent=2) + "\n")
