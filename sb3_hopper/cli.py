@@ -37,6 +37,7 @@ from sb3_hopper.common.extras import require
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.configs import RunOptions, ZooEntry, check_algo, load_entry
+from sb3_hopper.experiments.folder import check_rebuildable
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
 from sb3_hopper.experiments.ray_backend import reproduce_ray
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table, write_train_log_plots
@@ -524,6 +525,8 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
     except ImportError as error:
         print(error, file=sys.stderr)
         return 2
+    if command in ("table", "plot"):
+        check_rebuildable(args.out)
     if command == "table":
         print(write_table(args.out))
     elif command == "plot":

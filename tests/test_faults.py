@@ -599,3 +599,17 @@ def test_sigterm_to_reproduce_stops_it_as_ctrl_c_does(tmp_path):
     assert "sb3-hopper reproduce: interrupted by SIGTERM" in err and "Traceback" not in err
     assert not any(Path(f"/proc/{pid}").exists() and "Z" not in Path(f"/proc/{pid}/stat").read_text().split()[2]
                    for pid in workers)  # fmt: skip
+
+
+@pytest.mark.parametrize("command", ["table", "plot"])
+def test_table_and_plot_keep_the_files_of_a_folder_that_is_not_a_results_folder(tmp_path, capsys, command):
+    # A user's own folder with a runs/ of its own (TensorBoard's name) and files of the names a table writes
+    (tmp_path / "runs" / "exp1").mkdir(parents=True)
+    files = {"table.md": "my notes\n", "results.csv": "a,b\n1,2\n", "learning_curves.png": "not a png"}
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    assert main([command, str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "is not a results folder of reproduce (no protocol.json" in err and "Traceback" not in err
+    assert {name: (tmp_path / name).read_text() for name in files} == files
+    assert sorted(path.name for path in tmp_path.iterdir()) == sorted([*files, "runs"])

@@ -208,6 +208,24 @@ def check_ours(out: Path) -> dict[str, Any] | None:
     return None
 
 
+def check_rebuildable(out: Path) -> None:
+    """
+    ``table`` and ``plot`` rebuild files of ``out`` (``table.md``, ``results.csv``, the figures): only where it is a
+    results folder of ours, by its record or, a folder of before the record, by the runs a table counts there. A folder
+    of a user's own named ``runs/`` (TensorBoard's name) keeps its files.
+
+    :raises FolderError: ``out`` is not a folder, or not a results folder (nothing is written)
+    """
+    if not out.is_dir():
+        raise FolderError(f"{out} is not a folder: give a results folder of reproduce")
+    if read_record(out) is not None or scan(out, warn=lambda _: None).runs:
+        return
+    raise FolderError(
+        f"{out} is not a results folder of reproduce (no protocol.json, and no run under runs/ that a table counts): "
+        "nothing is written there; give the --out of a reproduce"
+    )
+
+
 def _normal(value: Any) -> Any:
     """A value as JSON holds it (tuples as lists, keys as strings), so that a record and a run compare alike."""
     return json.loads(json.dumps(value, sort_keys=True, default=str))
