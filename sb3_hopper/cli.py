@@ -57,15 +57,30 @@ def _algo_name(text: str) -> str:
     return text
 
 
+def _whole(text: str, accepted: str) -> int:
+    """An integer of the command line: digits, or a whole number written as a float (``1e6`` for a budget)."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value.is_integer():  # nan and inf are not
+        raise argparse.ArgumentTypeError(f"expected {accepted}, got {text!r}")
+    return int(value)
+
+
 def _positive_int(text: str) -> int:
-    value = int(text)
+    value = _whole(text, "an integer >= 1")
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text}")
     return value
 
 
 def _non_negative_int(text: str) -> int:
-    value = int(text)
+    value = _whole(text, "an integer >= 0")
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text}")
     return value
@@ -93,7 +108,7 @@ def _positive_float(text: str) -> float:
 
 
 def _seed(text: str) -> int:
-    value = int(text)
+    value = _whole(text, "a seed in 0..2**32-1")
     if not 0 <= value < 2**32:
         raise argparse.ArgumentTypeError(f"expected a seed in 0..2**32-1, got {text}")
     return value
@@ -259,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--address", default=None, help="Ray cluster address (default: a local Ray instance)")
     reproduce.add_argument("--sac-gpus", type=float, default=0.0, help="GPUs per SAC task on Ray (default: 0)")
     reproduce.add_argument(
-        "--max-retries", type=int, default=None, help="retries of a failed run (default: 2 on Ray, 0 locally)"
+        "--max-retries", type=_non_negative_int, default=None, help="retries of a failed run (default: 2 on Ray, 0 locally)"
     )
     reproduce.add_argument("--quick", action="store_true", help="tiny budgets, 2 seeds: every file in a few minutes")
     reproduce.add_argument("--dry-run", action="store_true", help="print the plan and a time estimate, train nothing")

@@ -214,6 +214,9 @@ def load_entry(
     policy = entry.pop("policy", "MlpPolicy")
     if not isinstance(policy, str):
         raise ConfigError(f"{where}: policy={shown(policy)} is invalid: expected a policy name such as 'MlpPolicy'")
+    aliases = sorted(getattr(cls, "policy_aliases", {}))
+    if aliases and policy not in aliases:  # else SB3's "Policy Foo unknown", at the model's construction
+        raise ConfigError(f"{where}: policy={shown(policy)} is invalid: {cls.__name__} accepts {', '.join(aliases)}")
     normalize_value = entry.pop("normalize", False)
     normalize: dict[str, Any] | None
     if normalize_value is True:

@@ -196,3 +196,11 @@ def test_a_warning_once_and_without_colour_off_a_terminal(terminal, monkeypatch)
         assert warnings.showwarning is before  # nothing leaks out of the command
     coloured = "\x1b[33mWARN: v4 is out of date\x1b[0m"
     assert shown == [coloured if terminal else "WARN: v4 is out of date", "another"]
+
+
+def test_a_whole_number_written_as_a_float_is_an_integer_on_the_command_line():
+    from sb3_hopper.cli import build_parser
+
+    args = build_parser().parse_args(["reproduce", "--timesteps", "1e6", "--eval-freq", "1e4", "--seeds", "0", "2.0"])
+    assert args.timesteps == 1_000_000 and isinstance(args.timesteps, int) and args.eval_freq == 10_000
+    assert args.seeds == [0, 2] and all(isinstance(seed, int) for seed in args.seeds)

@@ -120,6 +120,11 @@ def check_protocol(protocol: Protocol) -> None:
             f"timesteps={protocol.timesteps} is below eval_freq={protocol.eval_freq}: a run would be scored on its "
             "untrained weights (its only evaluation is the one at the start); give timesteps >= eval_freq"
         )
+    if "n_timesteps" in protocol.extra:  # an entry key every row takes, and a reproduction gives them all its own
+        raise ValueError(
+            f"override n_timesteps={protocol.extra['n_timesteps']!r} is not taken by reproduce: every run trains "
+            "--timesteps steps; give --timesteps"
+        )
     targets = {row: result_row(row, protocol) for row in protocol.rows}
     for key, value in protocol.extra.items():
         if not any(accepted_overrides(target, {key: value}) for target in targets.values()):
