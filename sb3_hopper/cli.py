@@ -549,7 +549,7 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
         for path in [*write_diagnostics_plots(args.out), *write_train_log_plots(args.out)]:
             print(path)
     elif args.dry_run:
-        dry_run(_protocol(args), args.out, args.workers)
+        dry_run(_protocol(args), args.out, args.workers, redo=args.redo)
     elif args.backend == "ray":
         try:
             results = reproduce_ray(

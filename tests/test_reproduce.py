@@ -306,3 +306,34 @@ def test_the_final_score_is_the_mean_of_the_last_three_evaluations(results, tmp_
     curve[2] = [90.0, 90.0]
     np.savez(run / "evaluations.npz", timesteps=np.arange(5) * 200, results=np.array(curve), ep_lengths=np.ones((5, 2)))
     assert load_runs(tmp_path)[0]["kept"] is True and "| 80 ± 0 | 1/1 |" in write_table(tmp_path)  # 80 = 0.8 x 100
+
+
+TINY_ARGS = ["--rows", "reinforce", "--seeds", "0", "--timesteps", "400", "--eval-freq", "200", "--eval-episodes", "1",
+             "--final-episodes", "2", "--workers", "1"]  # fmt: skip
+
+
+@pytest.mark.parametrize("dry", [True, False], ids=["dry run", "run"])
+def test_an_out_that_cannot_be_made_is_one_sentence_in_the_dry_run_as_in_the_run(tmp_path, capsys, dry):
+    (tmp_path / "afile").write_text("a user's file\n")
+    out = tmp_path / "afile" / "sub"
+    assert main(["reproduce", *TINY_ARGS, "--out", str(out), *(["--dry-run"] if dry else [])]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {out} cannot be made (Not a directory): give a folder that can be created" in err, err
+    assert "Traceback" not in err and (tmp_path / "afile").read_text() == "a user's file\n"
+
+
+def test_the_dry_run_refuses_a_folder_in_use_and_takes_redo_as_the_run_does(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["reproduce", *TINY_ARGS, "--out", str(out)]) == 0
+    capsys.readouterr()
+    with reproduce_module.folder_lock(out):  # another reproduction writing there
+        assert main(["reproduce", *TINY_ARGS, "--out", str(out), "--dry-run"]) == 2
+        assert "is being written by another reproduction (process" in capsys.readouterr().err
+    # Another protocol: refused without --redo, planned with it (and nothing moved by the dry run)
+    other = ["reproduce", *TINY_ARGS, "--eval-episodes", "2", "--out", str(out), "--dry-run"]
+    assert main(other) == 2 and "a results folder of another protocol" in capsys.readouterr().err
+    assert main([*other, "--redo"]) == 0
+    printed = capsys.readouterr().out
+    assert "1 runs of" in printed and "would move to superseded/ (runs/reinforce/seed0)" in printed
+    assert "1 runs to do" in printed
+    assert (out / "runs" / "reinforce" / "seed0" / "result.json").is_file() and not (out / "superseded").exists()

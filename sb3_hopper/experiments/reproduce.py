@@ -13,6 +13,7 @@ protocol) jobs, each in a process of its own: a worker that crashes or is killed
 
 import contextlib
 import ctypes
+import errno
 import fcntl
 import json
 import multiprocessing
@@ -26,7 +27,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 from multiprocessing.connection import wait
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
@@ -255,21 +256,51 @@ def ours(out: Path) -> dict[str, Any] | None:
         raise ReproduceError(str(error)) from None
 
 
+def _unmade(out: Path, error: OSError) -> ReproduceError:
+    return ReproduceError(f"--out {out} cannot be made ({error.strerror or error}): give a folder that can be created")
+
+
+def _in_use(out: Path, lock: IO[str]) -> ReproduceError:
+    lock.seek(0)
+    holder = lock.read().strip() or "another process"
+    return ReproduceError(f"{out} is being written by another reproduction ({holder}): wait for it to end, or stop it")
+
+
+def check_writable(out: Path) -> None:
+    """What :func:`folder_lock` refuses, with nothing made: ``out`` cannot be created, or another reproduction holds it."""
+    ours(out)
+    lock_path = out / ".lock"
+    if lock_path.is_file():
+        with open(lock_path) as lock:
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise _in_use(out, lock) from None
+            fcntl.flock(lock, fcntl.LOCK_UN)
+        return
+    parent = out
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise _unmade(out, NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR)))
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise _unmade(out, PermissionError(errno.EACCES, os.strerror(errno.EACCES)))
+
+
 @contextlib.contextmanager
 def folder_lock(out: Path) -> Iterator[None]:
     """Hold ``OUT/.lock`` while a reproduction writes to ``out``: a second one is refused (the lock goes with the
     process that holds it, and with its workers), and so is a path that is not a results folder of ours."""
     ours(out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise _unmade(out, error) from None
     with open(out / ".lock", "a+") as lock:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            lock.seek(0)
-            holder = lock.read().strip() or "another process"
-            raise ReproduceError(
-                f"{out} is being written by another reproduction ({holder}): wait for it to end, or stop it"
-            ) from None
+            raise _in_use(out, lock) from None
         lock.seek(0)
         lock.truncate()
         lock.write(f"process {os.getpid()}, since {time.strftime('%Y-%m-%d %H:%M:%S')}\n")
@@ -499,11 +530,19 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
     return results
 
 
-def dry_run(protocol: Protocol, out: Path, workers: int | None, echo: Callable[[str], None] = print) -> None:
-    """Print the runs still to do and an estimate of their training time from a short calibration."""
+def dry_run(
+    protocol: Protocol, out: Path, workers: int | None, echo: Callable[[str], None] = print, redo: bool = False
+) -> None:
+    """Print the runs still to do and an estimate of their training time from a short calibration: after the real
+    run's checks (:func:`check_writable`, :func:`survey`, with ``redo`` as the run would have it), with nothing made or
+    moved."""
     check_protocol(protocol)
-    # The real run's checks, nothing moved: a run of an earlier entry or another protocol is refused here as there
-    todo, _, _ = survey(protocol, out, redo=False, echo=echo)
+    check_writable(out)
+    # A run of an earlier entry or another protocol is refused here as there (with redo: it is done again)
+    todo, _, aside = survey(protocol, out, redo=redo, echo=echo)
+    if aside:
+        echo(f"{len(aside)} runs of {out} would move to superseded/ ({', '.join(str(f.relative_to(out)) for f in aside[:5])}"
+             f"{', ...' if len(aside) > 5 else ''})")  # fmt: skip
     n_workers = workers or os.cpu_count() or 1
     echo(f"env {protocol.env_id}; {protocol.timesteps} steps per run; evaluation: {protocol.eval_episodes} episodes every "
          f"{protocol.eval_freq} steps and at the start; best weights: {protocol.final_episodes} episodes")  # fmt: skip
