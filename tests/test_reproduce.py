@@ -2,6 +2,7 @@
 
 import json
 import types
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -337,3 +338,21 @@ def test_the_dry_run_refuses_a_folder_in_use_and_takes_redo_as_the_run_does(tmp_
     assert "1 runs of" in printed and "would move to superseded/ (runs/reinforce/seed0)" in printed
     assert "1 runs to do" in printed
     assert (out / "runs" / "reinforce" / "seed0" / "result.json").is_file() and not (out / "superseded").exists()
+
+
+def test_a_stopped_run_of_another_protocol_moves_to_superseded_not_away(tmp_path):
+    from envs import InterruptAt
+
+    from sb3_hopper.experiments.protocol import run_spec
+    from sb3_hopper.run import run
+
+    made = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,), "timesteps": 600, "checkpoint_freq": 200})
+    work = tmp_path / "runs" / "reinforce" / ".seed0.tmp"
+    with pytest.raises(KeyboardInterrupt):
+        run(run_spec("reinforce", 0, made), work, callbacks=[InterruptAt(450)])
+    assert (work / "checkpoint" / "checkpoint.json").is_file()
+    # --redo under another protocol (or an entry edited since): the run starts anew, the stopped one is kept aside
+    reproduce_module.train_run("reinforce", 0, replace(made, eval_episodes=2), tmp_path)
+    (kept,) = tmp_path.glob("superseded/*/reinforce/.seed0.tmp")
+    assert (kept / "checkpoint" / "checkpoint.json").is_file() and (kept / "interrupted.json").is_file()
+    assert (tmp_path / "runs" / "reinforce" / "seed0" / "result.json").is_file() and not work.exists()

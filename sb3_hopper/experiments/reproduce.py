@@ -87,7 +87,9 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     """
     Train one (row, seed) through :func:`sb3_hopper.run.run` into a temporary folder, renamed whole when it is done;
     skipped when already there. A temporary folder left by a run stopped mid-way resumes from its last checkpoint
-    where it is one of this run's (:func:`sb3_hopper.run.resumable`); else it is removed and the run starts anew.
+    where it is one of this run's (:func:`sb3_hopper.run.resumable`); else (a run of another protocol or entry, under
+    ``--redo`` or after an edit) it moves to ``OUT/superseded/``, as a finished run of before does, and the run starts
+    anew: what was trained is not deleted.
     """
     final = run_dir(out, result_row(row, protocol), seed)
     if (final / "result.json").is_file():
@@ -95,8 +97,10 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     one_thread()
     work = final.parent / f".{final.name}.tmp"
     spec = run_spec(row, seed, protocol)
-    if resumable(work, spec) is None:
-        shutil.rmtree(work, ignore_errors=True)
+    if work.exists() and resumable(work, spec) is None:
+        target = out / "superseded" / time.strftime("%Y%m%d-%H%M%S") / work.relative_to(out / "runs")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(work, target)
     result = run(spec, work, callbacks=[CountSteps()], progress_bar=progress_bar)
     shutil.rmtree(final, ignore_errors=True)
     os.replace(work, final)  # the run appears whole, or not at all
