@@ -127,13 +127,29 @@ def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
 def test_a_run_without_its_entry_record_is_reused_with_a_warning_and_redone_with_redo(tmp_path):
     protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
     reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
-    (tmp_path / "runs" / "reinforce" / "seed0" / "config.yml").unlink()  # as a run made before config.yml
+    folder = tmp_path / "runs" / "reinforce" / "seed0"
+    (folder / "config.yml").unlink()  # as a run made before config.yml, which recorded no spec either (it came later)
+    result = json.loads((folder / "result.json").read_text())
+    (folder / "result.json").write_text(json.dumps({key: value for key, value in result.items() if key != "spec"}))
     messages: list[str] = []
     todo, reused = reproduce_module.plan(protocol, tmp_path, echo=messages.append)
     assert (todo, len(reused)) == ([], 1)
     assert any("1 runs of reinforce" in message and "unchecked; --redo" in message for message in messages)
     assert reproduce_module.plan(protocol, tmp_path, redo=True, echo=lambda _: None) == ([("reinforce", 0)], [])
     assert list((tmp_path / "superseded").glob("*/reinforce/seed0/result.json"))
+
+
+def test_a_run_made_since_config_yml_without_it_is_not_counted_and_is_redone(tmp_path, capsys):
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0, 1)})
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    (tmp_path / "runs" / "reinforce" / "seed1" / "config.yml").unlink()  # its result.json records its spec
+    table = write_table(tmp_path)
+    assert "| REINFORCE without GAE | 1 |" in table
+    assert "`runs/reinforce/seed1`: its config.yml is missing (the run was made after it was written)" in table
+    messages: list[str] = []
+    assert reproduce_module.plan(protocol, tmp_path, echo=messages.append)[0] == [("reinforce", 1)]
+    assert any("seed1 is not a whole run (its config.yml is missing" in message for message in messages)
+    assert list((tmp_path / "superseded").glob("*/reinforce/seed1/result.json"))  # kept aside, not deleted
 
 
 def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix():
@@ -297,6 +313,7 @@ def test_the_final_score_is_the_mean_of_the_last_three_evaluations(results, tmp_
     run.mkdir(parents=True)
     result = {**json.loads((results / "runs" / "reinforce" / "seed0" / "result.json").read_text()), "performance": 100.0}
     (run / "result.json").write_text(json.dumps(result))
+    (run / "config.yml").write_bytes((results / "runs" / "reinforce" / "seed0" / "config.yml").read_bytes())
     curve = [[0.0, 20.0], [100.0, 100.0], [70.0, 90.0], [80.0, 80.0], [60.0, 80.0]]  # 2 episodes an evaluation
     np.savez(run / "evaluations.npz", timesteps=np.arange(5) * 200, results=np.array(curve), ep_lengths=np.ones((5, 2)))
     (loaded,) = load_runs(tmp_path)

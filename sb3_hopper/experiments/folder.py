@@ -48,6 +48,8 @@ FOLDER_VERSION = 2
 # The fields of a Protocol that make a folder what it is: every run in it was made under them. Rows and seeds grow
 # from call to call; the SAC engine names its own rows (NAME_sbx); the device and diagnostics do not change a result
 FOLDER_FIELDS = ("env_id", "timesteps", "eval_freq", "eval_episodes", "final_episodes", "eval_envs", "vec_env", "extra")
+# Why a run that records its spec (made since config.yml is written) and has no config.yml is not counted
+MISSING_CONFIG = "its config.yml is missing (the run was made after it was written): its entry cannot be checked"
 # A finished run's folder under runs/ROW/: seedS, S written as an integer is (no sign, no leading zero)
 RUN_FOLDER = re.compile(r"seed(0|[1-9][0-9]*)")
 
@@ -315,11 +317,12 @@ def identity_problem(result: dict[str, Any], row: str, seed: int) -> str | None:
     return None
 
 
-def _entry_of(folder: Path) -> tuple[Any, str | None]:
-    """The entry keys a run's ``config.yml`` records (its budget aside; None without the file), or why it is unreadable."""
+def _entry_of(folder: Path, run: dict[str, Any]) -> tuple[Any, str | None]:
+    """The entry keys a run's ``config.yml`` records (its budget aside; None without the file, for a run of before it),
+    or why it is unreadable or missing."""
     path = folder / "config.yml"
     if not path.is_file():
-        return None, None
+        return None, (MISSING_CONFIG if "spec" in run else None)
     try:
         hyperparams = yaml.safe_load(path.read_text())["hyperparams"]
         if not (isinstance(hyperparams, dict) and all(isinstance(key, str) for key in hyperparams)):
@@ -431,7 +434,7 @@ def _check_entries(found: FolderRuns, out: Path) -> None:
     recorded = (found.record or {}).get("entries") or {}
     entries: dict[int, Any] = {}
     for index, run in enumerate(found.runs):
-        keys, problem = _entry_of(out / "runs" / run["row"] / f"seed{run['seed']}")
+        keys, problem = _entry_of(out / "runs" / run["row"] / f"seed{run['seed']}", run)
         if problem is not None:
             found.left_out.append((f"runs/{run['row']}/seed{run['seed']}", problem))
             entries[index] = problem  # never any row's entry

@@ -33,6 +33,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hopper.experiments.folder import (
+    MISSING_CONFIG,
     FolderError,
     check_ours,
     differences,
@@ -182,6 +183,8 @@ def survey(
             result, problem = load_result(folder)
             if result is not None:
                 problem = identity_problem(result, result_row(row, protocol), seed)
+                if problem is None and result.get("spec") and not (folder / "config.yml").is_file():
+                    problem = MISSING_CONFIG
                 result = None if problem is not None else result
             if result is None:
                 echo(f"warning: {folder} is not a whole run ({problem}): it is moved to superseded/ and done again")
