@@ -152,6 +152,20 @@ def test_a_run_made_since_config_yml_without_it_is_not_counted_and_is_redone(tmp
     assert list((tmp_path / "superseded").glob("*/reinforce/seed1/result.json"))  # kept aside, not deleted
 
 
+def test_a_legacy_run_keeps_the_evaluation_schedule_of_its_curve_when_the_record_is_edited(tmp_path):
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    path = tmp_path / "runs" / "reinforce" / "seed0" / "result.json"
+    result = json.loads(path.read_text())
+    path.write_text(json.dumps({key: value for key, value in result.items() if key != "spec"}))  # a run of before it
+    assert "| REINFORCE without GAE | 1 |" in write_table(tmp_path)  # its curve: 1 episode every 200 steps, as recorded
+    record = json.loads((tmp_path / "protocol.json").read_text())
+    for key, value in (("eval_episodes", 20), ("eval_freq", 100)):
+        (tmp_path / "protocol.json").write_text(json.dumps({**record, key: value}))
+        table = write_table(tmp_path)
+        assert "| REINFORCE without GAE |" not in table and f"made under another protocol: {key}" in table, table
+
+
 def test_row_label_reads_legacy_runs_overrides_from_the_protocol_and_names_a_mix():
     plain, changed = {"spec": {"overrides": {}}}, {"spec": {"overrides": {"n_steps": 32}}}
     assert row_label("gae_reinforce_tuned", [plain, plain]) == "REINFORCE with GAE, tuned (8 envs x 32 steps)"

@@ -266,7 +266,8 @@ def run_fields(result: dict[str, Any], folder: Path, legacy: Protocol | None) ->
     """
     What a run was made under, of :data:`FOLDER_FIELDS` (``extra``: the overrides the run took): from its own ``spec``;
     for a run of before that record, the folder's record (``legacy``) with what the run recorded itself (its env,
-    final episodes, evaluation envs, and its budget in ``config.yml``).
+    final episodes, evaluation envs, its budget in ``config.yml``, and its curve's episodes an evaluation and steps
+    between evaluations, the median of ``evaluations.npz``'s).
     """
     spec = result.get("spec")
     if spec:
@@ -283,6 +284,15 @@ def run_fields(result: dict[str, Any], folder: Path, legacy: Protocol | None) ->
         fields["timesteps"] = recorded["hyperparams"]["n_timesteps"]
     except (OSError, yaml.YAMLError, TypeError, KeyError):
         pass  # a run of before config.yml: its budget is the record's
+    try:  # its evaluation schedule, as its curve has it: a record edited since does not relabel it
+        with np.load(folder / "evaluations.npz") as curve:
+            steps, shape = np.asarray(curve["timesteps"]), np.shape(curve["results"])
+        if len(shape) == 2 and shape[0] == len(steps):
+            fields["eval_episodes"] = int(shape[1])
+            if len(steps) > 1:
+                fields["eval_freq"] = int(np.median(np.diff(steps)))
+    except (OSError, ValueError, KeyError, EOFError):
+        pass  # an unreadable curve: the run is left out for it elsewhere
     return _normal(fields)
 
 
