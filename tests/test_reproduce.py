@@ -387,3 +387,20 @@ def test_a_stopped_run_of_another_protocol_moves_to_superseded_not_away(tmp_path
     (kept,) = tmp_path.glob("superseded/*/reinforce/.seed0.tmp")
     assert (kept / "checkpoint" / "checkpoint.json").is_file() and (kept / "interrupted.json").is_file()
     assert (tmp_path / "runs" / "reinforce" / "seed0" / "result.json").is_file() and not work.exists()
+
+
+def test_a_whole_run_left_in_its_temporary_folder_is_taken_not_trained_again(tmp_path):
+    # Its process stopped between writing result.json and the rename of .seedS.tmp to seedS
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0,)})
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    final = tmp_path / "runs" / "reinforce" / "seed0"
+    before = (final / "result.json").read_text()
+    final.rename(final.parent / ".seed0.tmp")
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    assert (final / "result.json").read_text() == before and not (final.parent / ".seed0.tmp").exists()
+    # Of another protocol, it is not taken: that run is trained, the stopped one kept aside
+    final.rename(final.parent / ".seed0.tmp")
+    other = replace(protocol, eval_episodes=2)
+    reproduce_module.train_run("reinforce", 0, other, tmp_path)
+    assert json.loads((final / "result.json").read_text())["spec"]["eval_episodes"] == 2
+    assert list(tmp_path.glob("superseded/*/reinforce/.seed0.tmp/result.json"))

@@ -32,6 +32,7 @@ from typing import IO, Any
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_hopper.callbacks import checkpoint
 from sb3_hopper.experiments.folder import (
     MISSING_CONFIG,
     FolderError,
@@ -90,7 +91,8 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     skipped when already there. A temporary folder left by a run stopped mid-way resumes from its last checkpoint
     where it is one of this run's (:func:`sb3_hopper.run.resumable`); else (a run of another protocol or entry, under
     ``--redo`` or after an edit) it moves to ``OUT/superseded/``, as a finished run of before does, and the run starts
-    anew: what was trained is not deleted.
+    anew: what was trained is not deleted. A whole run of this spec and entry in the temporary folder (its process
+    stopped between its ``result.json`` and the rename) is renamed, not trained again.
     """
     final = run_dir(out, result_row(row, protocol), seed)
     if (final / "result.json").is_file():
@@ -98,6 +100,15 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     one_thread()
     work = final.parent / f".{final.name}.tmp"
     spec = run_spec(row, seed, protocol)
+    if (work / "result.json").is_file():  # a run whose process stopped between its last write and the rename below
+        result, _ = load_result(work)
+        if (result is not None and identity_problem(result, result_row(row, protocol), seed) is None
+                and not record_differences(result.get("spec") or {}, spec_record(spec))
+                and not entry_differences(work, spec)):  # fmt: skip
+            checkpoint.remove(work)
+            shutil.rmtree(final, ignore_errors=True)
+            os.replace(work, final)
+            return result
     if work.exists() and resumable(work, spec) is None:
         target = out / "superseded" / time.strftime("%Y%m%d-%H%M%S") / work.relative_to(out / "runs")
         target.parent.mkdir(parents=True, exist_ok=True)
