@@ -400,6 +400,7 @@ def run(
             "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "interrupted": json.loads(stopped.read_text()) if stopped.is_file() else None,
         }]  # fmt: skip
+        checkpoint.record_resumption(saved, resumed)  # a stop before the next checkpoint resumes from this one again
         stopped.unlink(missing_ok=True)
     folder.mkdir(parents=True, exist_ok=True)
     config = yaml.safe_dump(_config_record(spec, entry, model, timesteps), sort_keys=False)

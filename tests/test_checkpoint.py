@@ -122,9 +122,9 @@ def test_a_checkpoint_is_written_whole(tmp_path, monkeypatch):
     assert checkpoint.read(checkpoint.find(folder))["timesteps"] == 400
     assert checkpoint.read(folder / "checkpoint.tmp")["timesteps"] == 800
     result = run(_spec(), folder)
-    # Resumed from 400 again (the second call's work after it is lost with it); the stop it records is the second's
-    assert [entry["timesteps"] for entry in result["resumed"]] == [400]
-    assert result["resumed"][0]["interrupted"]["timesteps"] == 800
+    # Resumed from 400 twice (the second call's work after it is lost with it): each resumption and its stop recorded
+    assert [entry["timesteps"] for entry in result["resumed"]] == [400, 400]
+    assert [entry["interrupted"]["timesteps"] for entry in result["resumed"]] == [500, 800]
     assert np.load(folder / "evaluations.npz")["timesteps"].tolist() == list(range(0, 1201, 200))
 
 
@@ -190,12 +190,17 @@ def test_a_run_stopped_in_its_final_evaluation_keeps_its_training(tmp_path, algo
         run(_spec(algo), folder)
     saved = checkpoint.read(checkpoint.find(folder))
     assert saved["timesteps"] == 1200 and saved["finished"]  # the trained model, not the one of 800 steps
+    if algo == "sac_auto":
+        assert not (checkpoint.find(folder) / "replay_buffer.pkl").exists()  # it trains no more: no buffer written
+    with pytest.raises(run_module.Interrupted):  # stopped in that evaluation again: both resumptions are kept
+        run(_spec(algo), folder)
     monkeypatch.setattr(run_module, "evaluate_policy", evaluate)
     seen = _Seen()
     result = run(_spec(algo), folder, callbacks=[seen])
     assert seen.start is None  # no learn() again: straight to the final evaluation
-    (resumed,) = result["resumed"]
-    assert resumed["timesteps"] == 1200 and resumed["interrupted"]["signal"] == "SIGTERM"
+    assert len(result["resumed"]) == 2
+    for resumed in result["resumed"]:
+        assert resumed["timesteps"] == 1200 and resumed["interrupted"]["signal"] == "SIGTERM"
     assert result["timesteps"] == 1200 and result["evaluations"] == 7
     assert np.load(folder / "evaluations.npz")["timesteps"].tolist() == list(range(0, 1201, 200))
     assert checkpoint.find(folder) is None

@@ -70,6 +70,16 @@ def read(checkpoint: Path) -> dict[str, Any] | None:
     return manifest if isinstance(manifest, dict) and manifest.get("format") == FORMAT else None
 
 
+def record_resumption(checkpoint: Path, resumed: list[dict[str, Any]]) -> None:
+    """Write ``resumed`` (the resumptions so far, the one starting now included) into the checkpoint's
+    ``checkpoint.json``, whole: a run stopped again before its next checkpoint resumes from this one, and keeps them."""
+    path = checkpoint / "checkpoint.json"
+    record = {**json.loads(path.read_text()), "resumed": resumed}
+    work = checkpoint / "checkpoint.json.tmp"
+    work.write_text(json.dumps(record, indent=2) + "\n")
+    os.replace(work, path)
+
+
 def remove(folder: Path) -> None:
     """Remove the run folder's checkpoints (a finished run needs none: a replay buffer is large)."""
     for name in (CHECKPOINT, f"{CHECKPOINT}.old", f"{CHECKPOINT}.tmp"):
@@ -79,7 +89,8 @@ def remove(folder: Path) -> None:
 class RunCheckpoint(BaseCallback):
     """
     Write the run's checkpoint (see the module) at the first rollout start at or past every multiple of
-    ``checkpoint_freq`` timesteps.
+    ``checkpoint_freq`` timesteps, and at the end of ``learn()`` (``finished``; an off-policy model's without its replay
+    buffer: it trains no more).
 
     :param folder: the run folder (the checkpoint goes to ``folder/checkpoint/``)
     :param checkpoint_freq: timesteps between checkpoints
@@ -140,7 +151,7 @@ class RunCheckpoint(BaseCallback):
         shutil.rmtree(work, ignore_errors=True)
         work.mkdir(parents=True)
         model.save(work / "model.zip")
-        if isinstance(model, OffPolicyAlgorithm):
+        if isinstance(model, OffPolicyAlgorithm) and not finished:  # the finished one trains no more: no buffer
             model.save_replay_buffer(work / "replay_buffer.pkl")
         statistics = model.get_vec_normalize_env()
         if statistics is not None:
