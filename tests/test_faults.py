@@ -613,3 +613,11 @@ def test_table_and_plot_keep_the_files_of_a_folder_that_is_not_a_results_folder(
     assert "is not a results folder of reproduce (no protocol.json" in err and "Traceback" not in err
     assert {name: (tmp_path / name).read_text() for name in files} == files
     assert sorted(path.name for path in tmp_path.iterdir()) == sorted([*files, "runs"])
+
+
+def test_table_rebuilds_a_folder_of_before_protocol_json_whose_runs_are_all_left_out(tmp_path, capsys):
+    run = tmp_path / "runs" / "reinforce" / "seed0"
+    run.mkdir(parents=True)
+    (run / "result.json").write_text("{truncated")
+    assert main(["table", str(tmp_path)]) == 0
+    assert "`runs/reinforce/seed0`: result.json is unreadable" in (tmp_path / "table.md").read_text()

@@ -94,6 +94,11 @@ def test_the_table_names_the_libraries_and_the_runs_made_with_another_release(tm
     assert f"The runs differ in mujoco: {versions['mujoco']} (reinforce seed 0); 0.0.1 (reinforce seed 1)." in table
     shared = table.split("Libraries of the runs: ")[1].split(". The runs differ")[0]
     assert "mujoco" not in shared and f"torch {versions['torch']}" in shared  # not among those all runs share
+    # A library one run records and the other not (another engine's): not passed off as shared
+    result["versions"]["jax"] = "0.0.2"
+    path.write_text(json.dumps(result))
+    table = write_table(tmp_path)
+    assert "The runs differ in jax: not recorded (reinforce seed 0); 0.0.2 (reinforce seed 1)." in table
     assert "| REINFORCE without GAE | 2 |" in table
 
 
@@ -158,6 +163,11 @@ def test_a_legacy_run_keeps_the_evaluation_schedule_of_its_curve_when_the_record
     path = tmp_path / "runs" / "reinforce" / "seed0" / "result.json"
     result = json.loads(path.read_text())
     path.write_text(json.dumps({key: value for key, value in result.items() if key != "spec"}))  # a run of before it
+    # Evaluations come at the first step on or after each multiple of 200 (past it where the envs' steps overshoot)
+    curve = tmp_path / "runs" / "reinforce" / "seed0" / "evaluations.npz"
+    with np.load(curve) as arrays:
+        saved = {**arrays, "timesteps": np.array([0, 204, 400])}
+    np.savez(curve, **saved)
     assert "| REINFORCE without GAE | 1 |" in write_table(tmp_path)  # its curve: 1 episode every 200 steps, as recorded
     record = json.loads((tmp_path / "protocol.json").read_text())
     for key, value in (("eval_episodes", 20), ("eval_freq", 100)):

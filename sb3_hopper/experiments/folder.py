@@ -213,17 +213,18 @@ def check_ours(out: Path) -> dict[str, Any] | None:
 def check_rebuildable(out: Path) -> None:
     """
     ``table`` and ``plot`` rebuild files of ``out`` (``table.md``, ``results.csv``, the figures): only where it is a
-    results folder of ours, by its record or, a folder of before the record, by the runs a table counts there. A folder
+    results folder of ours, by its record or, a folder of before the record, by a run's ``result.json`` under
+    ``runs/ROW/seedS/`` (counted or not: the table names why not). A folder
     of a user's own named ``runs/`` (TensorBoard's name) keeps its files.
 
     :raises FolderError: ``out`` is not a folder, or not a results folder (nothing is written)
     """
     if not out.is_dir():
         raise FolderError(f"{out} is not a folder: give a results folder of reproduce")
-    if read_record(out) is not None or scan(out, warn=lambda _: None).runs:
+    if read_record(out) is not None or any(out.glob("runs/*/seed*/result.json")):  # ours, counted or left out
         return
     raise FolderError(
-        f"{out} is not a results folder of reproduce (no protocol.json, and no run under runs/ that a table counts): "
+        f"{out} is not a results folder of reproduce (no protocol.json, and no runs/ROW/seedS/result.json): "
         "nothing is written there; give the --out of a reproduce"
     )
 
@@ -289,7 +290,12 @@ def run_fields(result: dict[str, Any], folder: Path, legacy: Protocol | None) ->
             steps, shape = np.asarray(curve["timesteps"]), np.shape(curve["results"])
         if len(shape) == 2 and shape[0] == len(steps):
             fields["eval_episodes"] = int(shape[1])
-            if len(steps) > 1:
+            frequency = fields["eval_freq"]
+            # An evaluation comes at the first step on or after each multiple of the frequency (past it by less than a
+            # step of all the envs): each one in the next multiple's interval, else the curve's own spacing stands
+            if len(steps) > 1 and not (
+                isinstance(frequency, int) and frequency > 0 and np.all(np.diff(steps // frequency) == 1)
+            ):
                 fields["eval_freq"] = int(np.median(np.diff(steps)))
     except (OSError, ValueError, KeyError, EOFError):
         pass  # an unreadable curve: the run is left out for it elsewhere
@@ -332,7 +338,7 @@ def _entry_of(folder: Path, run: dict[str, Any]) -> tuple[Any, str | None]:
     or why it is unreadable or missing."""
     path = folder / "config.yml"
     if not path.is_file():
-        return None, (MISSING_CONFIG if "spec" in run else None)
+        return None, (MISSING_CONFIG if run.get("spec") else None)
     try:
         hyperparams = yaml.safe_load(path.read_text())["hyperparams"]
         if not (isinstance(hyperparams, dict) and all(isinstance(key, str) for key in hyperparams)):

@@ -142,15 +142,18 @@ def _libraries(runs: list[dict[str, Any]]) -> list[str]:
     """
     The line of a table that names the library versions its runs were made with (each run's ``versions``), and, for a
     library whose version differs between runs, which runs had which: a MuJoCo or torch release can change the numbers
-    a seed gives, so a row averaged over two of them says so rather than passing for one. No line where no run records
-    its versions (runs of before the record).
+    a seed gives, so a row averaged over two of them says so rather than passing for one (a library some runs do not
+    record, another engine's say, is "not recorded" for them). No line where no run records its versions.
     """
+    libraries = sorted({library for run in runs for library in (run.get("versions") or {})})
+    if not libraries:
+        return []
     seen: dict[str, dict[str, list[str]]] = {}  # library -> version -> the runs ("row seed S")
     for run in runs:
-        for library, version in (run.get("versions") or {}).items():
-            seen.setdefault(library, {}).setdefault(str(version), []).append(f"{run['row']} seed {run['seed']}")
-    if not seen:
-        return []
+        recorded = run.get("versions") or {}
+        for library in libraries:  # one a run does not record (another engine's, or a run of before): "not recorded"
+            version = str(recorded[library]) if library in recorded else "not recorded"
+            seen.setdefault(library, {}).setdefault(version, []).append(f"{run['row']} seed {run['seed']}")
     same = [f"{library} {next(iter(versions))}" for library, versions in sorted(seen.items()) if len(versions) == 1]
     line = "Libraries of the runs: " + (", ".join(same) if same else "-") + "."
     for library, versions in sorted(seen.items()):

@@ -89,10 +89,11 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     """
     Train one (row, seed) through :func:`sb3_hopper.run.run` into a temporary folder, renamed whole when it is done;
     skipped when already there. A temporary folder left by a run stopped mid-way resumes from its last checkpoint
-    where it is one of this run's (:func:`sb3_hopper.run.resumable`); else (a run of another protocol or entry, under
-    ``--redo`` or after an edit) it moves to ``OUT/superseded/``, as a finished run of before does, and the run starts
-    anew: what was trained is not deleted. A whole run of this spec and entry in the temporary folder (its process
-    stopped between its ``result.json`` and the rename) is renamed, not trained again.
+    where it is one of this run's (:func:`sb3_hopper.run.resumable`). A whole run of this spec and entry there (its
+    process stopped between its ``result.json`` and the rename) is renamed, not trained again. Else the run starts
+    anew: a folder of another protocol or entry (``--redo``, an edit) that holds a checkpoint or a whole run moves to
+    ``OUT/superseded/``, as a finished run of before does, so what was trained is not deleted; one with neither (a
+    failed try, a stop before the first checkpoint) is removed.
     """
     final = run_dir(out, result_row(row, protocol), seed)
     if (final / "result.json").is_file():
@@ -110,9 +111,10 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
             os.replace(work, final)
             return result
     if work.exists() and resumable(work, spec) is None:
-        target = out / "superseded" / time.strftime("%Y%m%d-%H%M%S") / work.relative_to(out / "runs")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(work, target)
+        if checkpoint.find(work) is not None or (work / "result.json").is_file():  # of another spec or entry: kept
+            set_aside(out, work)
+        else:  # no checkpoint (none yet, or checkpoint_freq=0): nothing to resume, as a failed try leaves it
+            shutil.rmtree(work, ignore_errors=True)
     result = run(spec, work, callbacks=[CountSteps()], progress_bar=progress_bar)
     shutil.rmtree(final, ignore_errors=True)
     os.replace(work, final)  # the run appears whole, or not at all
@@ -164,14 +166,25 @@ def plan(
     """
     todo, reused, aside = survey(protocol, out, redo, echo)
     for folder in aside:
-        target = out / "superseded" / time.strftime("%Y%m%d-%H%M%S") / folder.relative_to(out / "runs")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(folder, target)
+        set_aside(out, folder)
     return todo, reused
 
 
+def set_aside(out: Path, folder: Path) -> Path:
+    """Move the run folder ``folder`` (under ``out/runs/``) to ``out/superseded/TIME/`` (``TIME-2``, ... where a move of
+    the same second is there), keeping its path under ``runs/``; return where it went."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for index in range(1, 1000):
+        target = out / "superseded" / (stamp if index == 1 else f"{stamp}-{index}") / folder.relative_to(out / "runs")
+        if not target.exists():
+            break
+    target.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(folder, target)
+    return target
+
+
 def survey(
-    protocol: Protocol, out: Path, redo: bool = False, echo: Callable[[str], None] = print
+    protocol: Protocol, out: Path, redo: bool = False, echo: Callable[[str], None] = print, dry: bool = False
 ) -> tuple[list[tuple[str, int]], list[dict[str, Any]], list[Path]]:
     """:func:`plan`'s checks and answer, with nothing moved: the runs to do, the results to reuse, and the run folders
     that ``plan`` moves to ``superseded/`` (what ``--dry-run`` reports is what the run itself would do)."""
@@ -198,7 +211,10 @@ def survey(
                     problem = MISSING_CONFIG
                 result = None if problem is not None else result
             if result is None:
-                echo(f"warning: {folder} is not a whole run ({problem}): it is moved to superseded/ and done again")
+                moved = (
+                    "it would move to superseded/ and be done again" if dry else "it is moved to superseded/ and done again"
+                )
+                echo(f"warning: {folder} is not a whole run ({problem}): {moved}")
                 aside.append(folder)
                 todo.append((row, seed))
                 continue
@@ -557,7 +573,7 @@ def dry_run(
     check_protocol(protocol)
     check_writable(out)
     # A run of an earlier entry or another protocol is refused here as there (with redo: it is done again)
-    todo, _, aside = survey(protocol, out, redo=redo, echo=echo)
+    todo, _, aside = survey(protocol, out, redo=redo, echo=echo, dry=True)
     if aside:
         echo(f"{len(aside)} runs of {out} would move to superseded/ ({', '.join(str(f.relative_to(out)) for f in aside[:5])}"
              f"{', ...' if len(aside) > 5 else ''})")  # fmt: skip
