@@ -94,10 +94,11 @@ def variants(tuned: str) -> dict[str, Variant]:
             "+ 2 gradient steps an env step": {"gradient_steps": 2},
             # Layer-normalised critics (an option of SBX's policy only: run with --sac-backend sbx)
             "+ layer-normalised critics": {"policy_kwargs": "dict(net_arch=[256, 256], layer_norm=True)"},
-            # PyTorch's initialisation of the networks, SB3's (an option of the SBX engine only): on the report's entry
-            # it gave +796 best weights over Flax's default, 5 seeds, p = 0.21 (docs/results/sbx_init.md). Adopted into
-            # sac_tuned.yml after 3 seeds (docs/results/tuning.md): on the entry as it stands it changes nothing, and the
-            # committed screen folders (docs/results/ablation_sac_100k) record the entry before it
+            # PyTorch's initialisation of the networks, SB3's (an SBX engine's option; SB3's engine takes 'torch' only, what
+            # it draws anyway): on the report's entry it gave +796 best weights over Flax's default, 5 seeds, p = 0.21
+            # (docs/results/sbx_init.md). Adopted into sac_tuned.yml after 3 seeds (docs/results/tuning.md): on the
+            # entry as it stands it changes nothing, and the committed screen folders (docs/results/ablation_sac_100k)
+            # record the entry before it
             "+ PyTorch's initialisation (weight_init='torch')": {"weight_init": "torch"},
         },
     }.get(tuned, {

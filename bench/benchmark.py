@@ -204,9 +204,13 @@ def diagnostics_lines(task: str) -> list[str]:
         return []
     run = runs[0]
     path = folder / "runs" / row / f"seed{run['seed']}" / "diagnostics.csv"
+    if not path.is_file():
+        raise SystemExit(f"{path} is missing: the diagnostics folder's run was made without --diagnostics-freq")
     with open(path, newline="") as file:
         measured = [{key: float(value) for key, value in line.items() if value != ""} for line in csv.DictReader(file)]
     later = [line for line in measured if line["timesteps"] >= DIAGNOSTICS_FROM]
+    if not later:
+        raise SystemExit(f"{path} has no measurement from {DIAGNOSTICS_FROM} steps on: give the run a longer budget")
     steps, returns = load_curve(folder, row, run["seed"])
     last = returns[-LAST_EVALUATIONS:]
     peak = int(np.argmax(returns))

@@ -137,6 +137,8 @@ def test_weight_init_torch_is_sb3s_own_initialisation(tmp_path):
     plain = ReportSAC("MlpPolicy", "Pendulum-v1", buffer_size=100, seed=0)
     named.save(tmp_path / "model")
     assert named.weight_init == "torch" and ReportSAC.load(tmp_path / "model").weight_init == "torch"
+    # SAC's positional arguments still come in SAC's order (learning_rate third), as SB3's class takes them
+    assert ReportSAC("MlpPolicy", "Pendulum-v1", 1e-3, 100).learning_rate == 1e-3
     for (name, value), other in zip(named.policy.state_dict().items(), plain.policy.state_dict().values(), strict=True):
         assert th.equal(value, other), name
 

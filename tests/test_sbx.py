@@ -194,8 +194,8 @@ def test_torch_initialisation_is_seeded_kept_through_save_load_and_checked(tmp_p
 def test_reproduce_gives_the_sbx_engine_its_own_arguments():
     from sb3_hopper.experiments.protocol import Protocol, run_spec
 
-    protocol = Protocol(extra={"weight_init": "torch", "n_critic_updates": 5})
-    assert run_spec("sac_auto", 0, replace(protocol, sac_backend="sbx")).overrides == {"weight_init": "torch"}
+    protocol = Protocol(extra={"qf_learning_rate": 1e-3, "n_critic_updates": 5})
+    assert run_spec("sac_auto", 0, replace(protocol, sac_backend="sbx")).overrides == {"qf_learning_rate": 1e-3}
     assert run_spec("sac_auto", 0, protocol).overrides == {}  # SB3's SAC has no such argument
     assert run_spec("gae_reinforce", 0, protocol).overrides == {"n_critic_updates": 5}
     from sb3_hopper.run import build

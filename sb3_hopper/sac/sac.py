@@ -56,14 +56,16 @@ class ReportSAC(ReportPreset, SAC):
 
     BACKEND = "sb3"
 
-    def __init__(self, policy: str | type[BasePolicy], env: GymEnv | str, *, weight_init: str = "torch", **kwargs: Any):
+    def __init__(
+        self, policy: str | type[BasePolicy], env: GymEnv | str, *args: Any, weight_init: str = "torch", **kwargs: Any
+    ):
         if weight_init != "torch":
             raise ValueError(
                 f"weight_init={weight_init!r} is invalid for SB3's engine: it accepts only 'torch' (PyTorch's "
                 "initialisation, which SB3 draws); 'flax' is the SBX engine's (--sac-backend sbx)"
             )
         self.weight_init = weight_init
-        super().__init__(policy, env, **kwargs)
+        super().__init__(policy, env, *args, **kwargs)  # positional arguments in SAC's order, as SB3's class takes them
 
     def _log_ent_coef(self) -> th.Tensor | None:
         """The learned log temperature (None with a fixed ``ent_coef``)."""

@@ -93,11 +93,13 @@ class ReportSBXSAC(ReportPreset, SBXSAC):
 
     BACKEND = "sbx"
 
-    def __init__(self, policy: str | type[BasePolicy], env: GymEnv | str, *, weight_init: str = "flax", **kwargs: Any):
+    def __init__(
+        self, policy: str | type[BasePolicy], env: GymEnv | str, *args: Any, weight_init: str = "flax", **kwargs: Any
+    ):
         if weight_init not in WEIGHT_INITS:
             raise ValueError(f"weight_init={weight_init!r} is invalid: accepted values are {WEIGHT_INITS}")
         self.weight_init = weight_init
-        super().__init__(policy, env, **kwargs)
+        super().__init__(policy, env, *args, **kwargs)  # positional arguments in SAC's order, as SBX's class takes them
 
     def _snapshot(self) -> Any:
         # JAX arrays are immutable: the train states themselves are the snapshot
