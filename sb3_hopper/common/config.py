@@ -268,7 +268,8 @@ def constructor_parameters(cls: type) -> dict[str, inspect.Parameter]:
             continue
         signature = inspect.signature(klass.__init__)  # type: ignore[misc]
         for name, parameter in signature.parameters.items():
-            if name not in ("self", "policy", "env") and parameter.kind is not inspect.Parameter.VAR_KEYWORD:
+            variadic = parameter.kind in (inspect.Parameter.VAR_KEYWORD, inspect.Parameter.VAR_POSITIONAL)
+            if name not in ("self", "policy", "env") and not variadic:
                 parameters.setdefault(name, parameter)
         if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in signature.parameters.values()):
             break

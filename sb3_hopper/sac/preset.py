@@ -3,8 +3,9 @@
 import inspect
 import json
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from stable_baselines3.common.noise import ActionNoise
@@ -83,6 +84,25 @@ def sb3_sac_arguments() -> dict[str, Any]:
     names = ("learning_rate", "buffer_size", "learning_starts", "batch_size", "tau", "gamma", "train_freq",
              "gradient_steps", "ent_coef", "target_entropy")  # fmt: skip
     return {**{name: parameters[name].default for name in names}, "policy_kwargs": {"net_arch": list(NET_ARCH)}}
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def with_weight_init(default: str) -> Callable[[F], F]:
+    """
+    A decorator of an engine class's ``__init__(self, policy, env, *args, weight_init=default, **kwargs)``: it gets the
+    signature it passes its arguments on under, :class:`ReportPreset`'s with ``weight_init`` keyword-only, so that
+    ``inspect.signature`` and ``help()`` show the preset's defaults, not ``*args``.
+    """
+
+    def decorate(init: F) -> F:
+        parameters = list(inspect.signature(ReportPreset.__init__).parameters.values())
+        keyword = inspect.Parameter("weight_init", inspect.Parameter.KEYWORD_ONLY, default=default, annotation=str)
+        init.__signature__ = inspect.Signature([*parameters[:-1], keyword, parameters[-1]])  # type: ignore[attr-defined]
+        return init
+
+    return decorate
 
 
 class ReportPreset:

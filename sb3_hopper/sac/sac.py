@@ -5,7 +5,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
-from sb3_hopper.sac.preset import FIXED_ALPHA, ReportPreset
+from sb3_hopper.sac.preset import FIXED_ALPHA, ReportPreset, with_weight_init
 
 __all__ = ["FIXED_ALPHA", "ReportSAC"]
 
@@ -56,6 +56,7 @@ class ReportSAC(ReportPreset, SAC):
 
     BACKEND = "sb3"
 
+    @with_weight_init("torch")
     def __init__(
         self, policy: str | type[BasePolicy], env: GymEnv | str, *args: Any, weight_init: str = "torch", **kwargs: Any
     ):
@@ -65,7 +66,7 @@ class ReportSAC(ReportPreset, SAC):
                 "initialisation, which SB3 draws); 'flax' is the SBX engine's (--sac-backend sbx)"
             )
         self.weight_init = weight_init
-        super().__init__(policy, env, *args, **kwargs)  # positional arguments in SAC's order, as SB3's class takes them
+        super().__init__(policy, env, *args, **kwargs)  # positional arguments in ReportPreset's order
 
     def _log_ent_coef(self) -> th.Tensor | None:
         """The learned log temperature (None with a fixed ``ent_coef``)."""

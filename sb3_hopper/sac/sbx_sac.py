@@ -7,7 +7,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_hopper.common.extras import missing
-from sb3_hopper.sac.preset import ReportPreset
+from sb3_hopper.sac.preset import ReportPreset, with_weight_init
 
 try:
     import jax
@@ -93,13 +93,14 @@ class ReportSBXSAC(ReportPreset, SBXSAC):
 
     BACKEND = "sbx"
 
+    @with_weight_init("flax")
     def __init__(
         self, policy: str | type[BasePolicy], env: GymEnv | str, *args: Any, weight_init: str = "flax", **kwargs: Any
     ):
         if weight_init not in WEIGHT_INITS:
             raise ValueError(f"weight_init={weight_init!r} is invalid: accepted values are {WEIGHT_INITS}")
         self.weight_init = weight_init
-        super().__init__(policy, env, *args, **kwargs)  # positional arguments in SAC's order, as SBX's class takes them
+        super().__init__(policy, env, *args, **kwargs)  # positional arguments in ReportPreset's order
 
     def _snapshot(self) -> Any:
         # JAX arrays are immutable: the train states themselves are the snapshot
