@@ -6,7 +6,7 @@ evaluation curve), the final evaluation (mean over seeds of the last point of th
 figure of the same algorithm at the same budget.
 
     python bench/compare_public.py docs/results/tuned_100k docs/results/reproduce_onpolicy_100k \
-        docs/results/report_sac_100k docs/results/tuned_1m --out docs/results/public_comparison.md
+        docs/results/report_sac_100k docs/results/tuned_sac_100k docs/results/tuned_1m --out docs/results/public_comparison.md
 """
 
 import argparse
