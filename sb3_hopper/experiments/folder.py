@@ -214,8 +214,8 @@ def check_rebuildable(out: Path) -> None:
     """
     ``table`` and ``plot`` rebuild files of ``out`` (``table.md``, ``results.csv``, the figures): only where it is a
     results folder of ours, by its record or, a folder of before the record, by a run's ``result.json`` under
-    ``runs/ROW/seedS/`` (counted or not: the table names why not). A folder
-    of a user's own named ``runs/`` (TensorBoard's name) keeps its files.
+    ``runs/ROW/seedS/`` (counted or not: the table names why not). A folder of a user's own with a ``runs/``
+    (TensorBoard's name) keeps its files.
 
     :raises FolderError: ``out`` is not a folder, or not a results folder (nothing is written)
     """
@@ -267,8 +267,8 @@ def run_fields(result: dict[str, Any], folder: Path, legacy: Protocol | None) ->
     """
     What a run was made under, of :data:`FOLDER_FIELDS` (``extra``: the overrides the run took): from its own ``spec``;
     for a run of before that record, the folder's record (``legacy``) with what the run recorded itself (its env,
-    final episodes, evaluation envs, its budget in ``config.yml``, and its curve's episodes an evaluation and steps
-    between evaluations, the median of ``evaluations.npz``'s).
+    final episodes, evaluation envs, its budget in ``config.yml``, and from ``evaluations.npz`` its episodes an
+    evaluation, and its steps between evaluations where the record's do not fit its curve).
     """
     spec = result.get("spec")
     if spec:
