@@ -36,6 +36,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_hopper.callbacks.auc_eval import AUCEvalCallback
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.callbacks.train_log import TrainLogCallback
+from sb3_hopper.common.files import write_atomically
 
 CHECKPOINT = "checkpoint"
 FORMAT = "sb3-hopper checkpoint"
@@ -74,10 +75,8 @@ def record_resumption(checkpoint: Path, resumed: list[dict[str, Any]]) -> None:
     """Write ``resumed`` (the resumptions so far, the one starting now included) into the checkpoint's
     ``checkpoint.json``, whole: a run stopped again before its next checkpoint resumes from this one, and keeps them."""
     path = checkpoint / "checkpoint.json"
-    record = {**json.loads(path.read_text()), "resumed": resumed}
-    work = checkpoint / "checkpoint.json.tmp"
-    work.write_text(json.dumps(record, indent=2) + "\n")
-    os.replace(work, path)
+    text = json.dumps({**json.loads(path.read_text()), "resumed": resumed}, indent=2) + "\n"
+    write_atomically(path, lambda work: work.write_text(text))
 
 
 def remove(folder: Path) -> None:
