@@ -231,6 +231,26 @@ def test_the_estimate_counts_the_steps_a_rollout_takes(monkeypatch):
     assert reproduce_module.calibrate(protocol) == {"ppo_zoo": 1024 / 2.0}
 
 
+def test_the_estimate_of_a_sac_row_starts_its_clock_after_the_first_updates(monkeypatch):
+    # The SBX engine compiles its update at the first one: timed, it halved the estimate of the report's SAC
+    built, updates_at_start = [], []
+    real_build = reproduce_module.build
+
+    def build(spec):
+        made = real_build(spec)
+        built.append(made[2])
+        return made
+
+    def perf_counter():
+        updates_at_start.append(built[-1]._n_updates)
+        return float(len(updates_at_start))
+
+    monkeypatch.setattr(reproduce_module, "build", build)
+    monkeypatch.setattr(reproduce_module, "time", types.SimpleNamespace(perf_counter=perf_counter))
+    reproduce_module.calibrate(Protocol(rows=("sac_auto",), seeds=(0,), timesteps=1000), steps=50)
+    assert updates_at_start[0] > 0 and updates_at_start[1] > updates_at_start[0]
+
+
 @pytest.mark.parametrize(
     "override, message",
     [
@@ -397,6 +417,39 @@ def test_a_stopped_run_of_another_protocol_moves_to_superseded_not_away(tmp_path
     (kept,) = tmp_path.glob("superseded/*/reinforce/.seed0.tmp")
     assert (kept / "checkpoint" / "checkpoint.json").is_file() and (kept / "interrupted.json").is_file()
     assert (tmp_path / "runs" / "reinforce" / "seed0" / "result.json").is_file() and not work.exists()
+
+
+def test_the_dry_run_estimates_the_steps_left_to_a_stopped_run_and_none_to_a_whole_one(tmp_path, monkeypatch):
+    from envs import InterruptAt
+
+    from sb3_hopper.experiments.protocol import run_spec
+    from sb3_hopper.run import run
+
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0, 1), "timesteps": 600, "checkpoint_freq": 200})
+    reproduce(replace(protocol, seeds=(1,)), tmp_path, workers=1, echo=lambda _: None)  # the folder, and seed 1 done
+    work = tmp_path / "runs" / "reinforce" / ".seed0.tmp"
+    with pytest.raises(KeyboardInterrupt):
+        run(run_spec("reinforce", 0, protocol), work, callbacks=[InterruptAt(450)])
+    stopped_at = json.loads((work / "checkpoint" / "checkpoint.json").read_text())["timesteps"]
+    assert 0 < stopped_at < 600
+    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, protocol) == 600 - stopped_at
+    assert reproduce_module.steps_left(tmp_path, "reinforce", 2, protocol) == 600  # nothing there
+    # Of another protocol, the checkpoint is not resumed: the whole budget
+    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, replace(protocol, eval_episodes=2)) == 600
+    monkeypatch.setattr(reproduce_module, "calibrate", lambda protocol: {"reinforce": 1.0})
+    printed: list[str] = []
+    reproduce_module.dry_run(protocol, tmp_path, workers=1, echo=printed.append)
+    assert f"  reinforce seed 0: resumes from its checkpoint, {600 - stopped_at} steps to go" in printed
+    minutes = round((600 - stopped_at) / 1.0 / 60)  # seed 1 is done; the whole budget would be 10 min
+    assert f"estimated: ~{minutes} min of training on 1 workers (evaluations come on top)" in printed
+    # A whole run left in its temporary folder needs no training
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    final = tmp_path / "runs" / "reinforce" / "seed0"
+    final.rename(work)
+    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, protocol) == 0
+    printed.clear()
+    reproduce_module.dry_run(protocol, tmp_path, workers=1, echo=printed.append)
+    assert "  reinforce seed 0: whole, to be renamed" in printed and "estimated: ~0 min" in printed[-1]
 
 
 def test_a_whole_run_left_in_its_temporary_folder_is_taken_not_trained_again(tmp_path):

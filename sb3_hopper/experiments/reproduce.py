@@ -99,17 +99,14 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     if (final / "result.json").is_file():
         return json.loads((final / "result.json").read_text())
     one_thread()
-    work = final.parent / f".{final.name}.tmp"
+    work = work_dir(out, row, seed, protocol)
     spec = run_spec(row, seed, protocol)
-    if (work / "result.json").is_file():  # a run whose process stopped between its last write and the rename below
-        result, _ = load_result(work)
-        if (result is not None and identity_problem(result, result_row(row, protocol), seed) is None
-                and not record_differences(result.get("spec") or {}, spec_record(spec))
-                and not entry_differences(work, spec)):  # fmt: skip
-            checkpoint.remove(work)
-            shutil.rmtree(final, ignore_errors=True)
-            os.replace(work, final)
-            return result
+    whole = whole_work(out, row, seed, protocol)
+    if whole is not None:  # a run whose process stopped between its last write and the rename below
+        checkpoint.remove(work)
+        shutil.rmtree(final, ignore_errors=True)
+        os.replace(work, final)
+        return whole
     if work.exists() and resumable(work, spec) is None:
         if checkpoint.find(work) is not None or (work / "result.json").is_file():  # of another spec or entry: kept
             set_aside(out, work)
@@ -119,6 +116,38 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     shutil.rmtree(final, ignore_errors=True)
     os.replace(work, final)  # the run appears whole, or not at all
     return result
+
+
+def work_dir(out: Path, row: str, seed: int, protocol: Protocol) -> Path:
+    """The temporary folder that :func:`train_run` writes the run of (row, seed) into (``.seedN.tmp``)."""
+    final = run_dir(out, result_row(row, protocol), seed)
+    return final.parent / f".{final.name}.tmp"
+
+
+def whole_work(out: Path, row: str, seed: int, protocol: Protocol) -> dict[str, Any] | None:
+    """The result of a whole run of (row, seed) left in its temporary folder (its process stopped between its
+    ``result.json`` and the rename), where it is of this row, seed, spec and entry; else None."""
+    work = work_dir(out, row, seed, protocol)
+    if not (work / "result.json").is_file():
+        return None
+    result, _ = load_result(work)
+    spec = run_spec(row, seed, protocol)
+    if (result is None or identity_problem(result, result_row(row, protocol), seed) is not None
+            or record_differences(result.get("spec") or {}, spec_record(spec)) or entry_differences(work, spec)):  # fmt: skip
+        return None
+    return result
+
+
+def steps_left(out: Path, row: str, seed: int, protocol: Protocol) -> int:
+    """The training steps a run of (row, seed) still needs: none for a whole run left in its temporary folder, the
+    rest of the budget from a checkpoint it resumes from (:func:`sb3_hopper.run.resumable`), else the whole budget."""
+    if whole_work(out, row, seed, protocol) is not None:
+        return 0
+    found = resumable(work_dir(out, row, seed, protocol), run_spec(row, seed, protocol))
+    if found is None:
+        return protocol.timesteps
+    _, manifest = found
+    return 0 if manifest.get("finished") else max(0, protocol.timesteps - int(manifest.get("timesteps", 0)))
 
 
 # XLA's flags for one thread (the SBX engine's JAX reads them when it starts)
@@ -350,16 +379,20 @@ def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
     Training steps per second of each row on a short run (SAC with its updates starting at once).
 
     The rate counts the steps the run took (``num_timesteps``), not ``steps``: an on-policy model collects whole
-    rollouts, so ``learn(steps)`` takes up to a rollout more (PPO's 512-step rollout, 1024 steps for 600).
+    rollouts, so ``learn(steps)`` takes up to a rollout more (PPO's 512-step rollout, 1024 steps for 600). The clock
+    starts after a warm-up that holds a SAC model's first updates: the SBX engine compiles its update then, which
+    took longer than the 600 steps themselves and halved the estimate.
     """
     one_thread()
     rates = {}
     for row in protocol.rows:
         spec = run_spec(row, 0, protocol)
-        if spec.record.family == SAC:  # its updates from the start
+        warmup = 100
+        if spec.record.family == SAC:  # its updates from the start, and the first ones (of train_freq <= 100) in the warm-up
             spec = replace(spec, overrides={**spec.overrides, "start_steps": 100, "learning_starts": 100})
+            warmup = 200
         _, _, model = build(spec)
-        model.learn(100)
+        model.learn(warmup)
         before, start = model.num_timesteps, time.perf_counter()
         model.learn(steps, reset_num_timesteps=False)
         rates[row] = (model.num_timesteps - before) / (time.perf_counter() - start)
@@ -581,10 +614,16 @@ def dry_run(
     echo(f"env {protocol.env_id}; {protocol.timesteps} steps per run; evaluation: {protocol.eval_episodes} episodes every "
          f"{protocol.eval_freq} steps and at the start; best weights: {protocol.final_episodes} episodes")  # fmt: skip
     echo(f"rows: {', '.join(protocol.rows)}; seeds: {', '.join(map(str, protocol.seeds))}; {len(todo)} runs to do")
-    rates = calibrate(replace(protocol, rows=tuple(sorted({row for row, _ in todo}))))
-    total = sum(protocol.timesteps / rates[row] for row, _ in todo)
+    left = {(row, seed): steps_left(out, row, seed, protocol) for row, seed in todo}
+    for (row, seed), steps in left.items():
+        if steps < protocol.timesteps:
+            done = "whole, to be renamed" if steps == 0 else f"resumes from its checkpoint, {steps} steps to go"
+            echo(f"  {row} seed {seed}: {done}")
+    rates = calibrate(replace(protocol, rows=tuple(sorted({row for (row, _), steps in left.items() if steps}))))
+    total = sum(steps / rates[row] for (row, _), steps in left.items() if steps)
     for row in sorted(rates):
-        count = sum(1 for r, _ in todo if r == row)
+        count = sum(1 for (r, _), steps in left.items() if r == row and steps)
         minutes = protocol.timesteps / rates[row] / 60
-        echo(f"  {row}: {count} runs, ~{rates[row]:.0f} training steps/s here, ~{minutes:.1f} min a run")
+        runs = f"{count} run{'' if count == 1 else 's'}"
+        echo(f"  {row}: {runs} to train, ~{rates[row]:.0f} training steps/s here, ~{minutes:.1f} min a whole run")
     echo(f"estimated: ~{total / n_workers / 60:.0f} min of training on {n_workers} workers (evaluations come on top)")
