@@ -139,8 +139,10 @@ def whole_work(out: Path, row: str, seed: int, protocol: Protocol) -> dict[str, 
 
 
 def steps_left(out: Path, row: str, seed: int, protocol: Protocol) -> int:
-    """The training steps a run of (row, seed) still needs: none for a whole run left in its temporary folder, the
-    rest of the budget from a checkpoint it resumes from (:func:`sb3_hopper.run.resumable`), else the whole budget."""
+    """The training steps a run of (row, seed) still needs: none for a whole run left in its temporary folder or one
+    whose checkpoint ends its training (``finished``: its final evaluation is left), the rest of the budget from a
+    checkpoint it resumes from (:func:`sb3_hopper.run.resumable`; an on-policy run ends its last rollout, up to a
+    rollout more), else the whole budget."""
     if whole_work(out, row, seed, protocol) is not None:
         return 0
     found = resumable(work_dir(out, row, seed, protocol), run_spec(row, seed, protocol))
@@ -388,7 +390,8 @@ def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
     for row in protocol.rows:
         spec = run_spec(row, 0, protocol)
         warmup = 100
-        if spec.record.family == SAC:  # its updates from the start, and the first ones (of train_freq <= 100) in the warm-up
+        if spec.record.family == SAC:  # its updates from the start, the first (SBX compiles it) before the clock: learn
+            # ends the rollout it is in, whatever train_freq, and trains after it
             spec = replace(spec, overrides={**spec.overrides, "start_steps": 100, "learning_starts": 100})
             warmup = 200
         _, _, model = build(spec)
@@ -600,9 +603,9 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
 def dry_run(
     protocol: Protocol, out: Path, workers: int | None, echo: Callable[[str], None] = print, redo: bool = False
 ) -> None:
-    """Print the runs still to do and an estimate of their training time from a short calibration: after the real
-    run's checks (:func:`check_writable`, :func:`survey`, with ``redo`` as the run would have it), with nothing made or
-    moved."""
+    """Print the runs still to do (each that resumes from a checkpoint, with the steps it has left, or needs no more
+    training) and an estimate of their training time from a short calibration: after the real run's checks
+    (:func:`check_writable`, :func:`survey`, with ``redo`` as the run would have it), with nothing made or moved."""
     check_protocol(protocol)
     check_writable(out)
     # A run of an earlier entry or another protocol is refused here as there (with redo: it is done again)
@@ -617,7 +620,12 @@ def dry_run(
     left = {(row, seed): steps_left(out, row, seed, protocol) for row, seed in todo}
     for (row, seed), steps in left.items():
         if steps < protocol.timesteps:
-            done = "whole, to be renamed" if steps == 0 else f"resumes from its checkpoint, {steps} steps to go"
+            if steps:
+                done = f"resumes from its checkpoint, {steps} steps to go"
+            elif whole_work(out, row, seed, protocol) is not None:
+                done = "whole, to be renamed"
+            else:
+                done = "trained, its final evaluation to do"
             echo(f"  {row} seed {seed}: {done}")
     rates = calibrate(replace(protocol, rows=tuple(sorted({row for (row, _), steps in left.items() if steps}))))
     total = sum(steps / rates[row] for (row, _), steps in left.items() if steps)
