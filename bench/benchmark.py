@@ -253,10 +253,31 @@ def hopper_section() -> list[str]:
     ]
     for row in ON_POLICY_OURS:
         lines.append(row_line(f"{registry.REGISTRY[row].label} (`{row}`), Hopper-v4", by_row.get(row, [])))
+    verdicts = []
     for task in ("Hopper", *TASKS):
+        v4 = by_row if task == "Hopper" else runs_of(FOLDERS / f"{task}-v4")
         for row, runs in runs_of(FOLDERS / f"{task}-v5").items():
             lines.append(row_line(f"v5 check: {registry.REGISTRY[row].label} (`{row}`), {task}-v5", runs))
-    return [*lines, ""]
+            if v4.get(row):
+                verdicts.append(v5_verdict(task, row, runs, v4[row]))
+    rule = (
+        "Whether each v5 check falls in its v4 row's range (the v5 mean final inside the v4 row's mean final ± one "
+        "standard deviation over its seeds):"
+    )
+    return [*lines, "", rule, "", *verdicts, ""] if verdicts else [*lines, ""]
+
+
+def v5_verdict(task: str, row: str, v5: list[dict[str, Any]], v4: list[dict[str, Any]]) -> str:
+    """One line: the v5 check's mean final against the v4 row's mean final ± std, and on which side it falls."""
+    v4_finals = [run["final"] for run in v4]
+    low, high = np.mean(v4_finals) - np.std(v4_finals), np.mean(v4_finals) + np.std(v4_finals)
+    ours = final(v5)
+    where = "inside it" if low <= ours <= high else (f"below it by {low - ours:.0f}" if ours < low else
+                                                     f"above it by {ours - high:.0f}")  # fmt: skip
+    return (
+        f"- {task}-v5, `{row}`: final {spread([run['final'] for run in v5])} ({len(v5)} seeds) against v4's "
+        f"{spread(v4_finals)} ({len(v4)} seeds, {low:.0f}-{high:.0f}): {ours - np.mean(v4_finals):+.0f}, {where}."
+    )
 
 
 def sac_section() -> list[str]:
