@@ -441,7 +441,7 @@ def test_the_dry_run_estimates_the_steps_left_to_a_stopped_run_and_none_to_a_who
     reproduce_module.dry_run(protocol, tmp_path, workers=1, echo=printed.append)
     assert f"  reinforce seed 0: resumes from its checkpoint, {600 - stopped_at} steps to go" in printed
     minutes = round((600 - stopped_at) / 1.0 / 60)  # seed 1 is done; the whole budget would be 10 min
-    assert f"estimated: ~{minutes} min of training on 1 workers (evaluations come on top)" in printed
+    assert f"estimated: ~{minutes} min of training on 1 worker (evaluations come on top)" in printed
     # A run stopped in its final evaluation (its checkpoint ends the training) needs none either
     checkpoint_file = work / "checkpoint" / "checkpoint.json"
     manifest = json.loads(checkpoint_file.read_text())

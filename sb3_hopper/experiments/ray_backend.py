@@ -16,7 +16,7 @@ from typing import Any
 from sb3_hopper import registry
 from sb3_hopper.common.extras import install_command, require
 from sb3_hopper.experiments.protocol import Protocol, check_protocol
-from sb3_hopper.experiments.reproduce import finish, folder_lock, start, train_run
+from sb3_hopper.experiments.reproduce import counted, finish, folder_lock, start, train_run
 from sb3_hopper.registry import SAC
 
 RAY_INSTALL = install_command("ray")
@@ -95,7 +95,7 @@ def _run_tasks(
             ray.init(address=address, log_to_driver=False)
     resources = ray.cluster_resources()
     echo(
-        f"{len(results)} runs already there, {len(todo)} to run on Ray "
+        f"{counted(len(results), 'run')} already there, {len(todo)} to run on Ray "
         f"({resources.get('CPU', 0):.0f} CPUs, {resources.get('GPU', 0):.0f} GPUs)"
     )
     task = ray.remote(_run)

@@ -156,6 +156,11 @@ def steps_left(out: Path, row: str, seed: int, protocol: Protocol) -> int:
 XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 
 
+def counted(n: int, noun: str) -> str:
+    """``n`` and ``noun``, plural unless ``n`` is 1: ``counted(1, "worker")`` is ``"1 worker"``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def one_thread() -> None:
     """
     One compute thread for the run in this process: torch's, and JAX's when its backend has not started yet (it reads
@@ -558,7 +563,8 @@ def reproduce(
     check_protocol(protocol)
     with folder_lock(out):
         todo, results = start(protocol, out, redo, echo)
-        echo(f"{len(results)} runs already there, {len(todo)} to run on {workers or os.cpu_count()} workers")
+        on = counted(workers or os.cpu_count() or 1, "worker")
+        echo(f"{counted(len(results), 'run')} already there, {len(todo)} to run on {on}")
         try:
             results += run_jobs([(row, seed, protocol, out) for row, seed in todo], workers, retries)
         except KeyboardInterrupt as interrupt:
@@ -632,6 +638,7 @@ def dry_run(
     for row in sorted(rates):
         count = sum(1 for (r, _), steps in left.items() if r == row and steps)
         minutes = protocol.timesteps / rates[row] / 60
-        runs = f"{count} run{'' if count == 1 else 's'}"
-        echo(f"  {row}: {runs} to train, ~{rates[row]:.0f} training steps/s here, ~{minutes:.1f} min a whole run")
-    echo(f"estimated: ~{total / n_workers / 60:.0f} min of training on {n_workers} workers (evaluations come on top)")
+        rate = f"~{rates[row]:.0f} training steps/s here"
+        echo(f"  {row}: {counted(count, 'run')} to train, {rate}, ~{minutes:.1f} min a whole run")
+    on = counted(n_workers, "worker")
+    echo(f"estimated: ~{total / n_workers / 60:.0f} min of training on {on} (evaluations come on top)")
