@@ -139,7 +139,7 @@ def test_a_run_without_its_entry_record_is_reused_with_a_warning_and_redone_with
     messages: list[str] = []
     todo, reused = reproduce_module.plan(protocol, tmp_path, echo=messages.append)
     assert (todo, len(reused)) == ([], 1)
-    assert any("1 runs of reinforce" in message and "unchecked; --redo" in message for message in messages)
+    assert any("holds 1 run of reinforce" in message and "unchecked; --redo" in message for message in messages)
     assert reproduce_module.plan(protocol, tmp_path, redo=True, echo=lambda _: None) == ([("reinforce", 0)], [])
     assert list((tmp_path / "superseded").glob("*/reinforce/seed0/result.json"))
 
@@ -396,8 +396,8 @@ def test_the_dry_run_refuses_a_folder_in_use_and_takes_redo_as_the_run_does(tmp_
     assert main(other) == 2 and "a results folder of another protocol" in capsys.readouterr().err
     assert main([*other, "--redo"]) == 0
     printed = capsys.readouterr().out
-    assert "1 runs of" in printed and "would move to superseded/ (runs/reinforce/seed0)" in printed
-    assert "1 runs to do" in printed
+    assert "1 run of" in printed and "would move to superseded/ (runs/reinforce/seed0)" in printed
+    assert "1 run to do" in printed
     assert (out / "runs" / "reinforce" / "seed0" / "result.json").is_file() and not (out / "superseded").exists()
 
 

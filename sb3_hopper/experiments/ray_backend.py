@@ -84,7 +84,7 @@ def _run_tasks(
     """The body of :func:`reproduce_ray`, with the folder locked."""
     todo, results = start(protocol, out, redo, echo)
     if not todo:
-        echo(f"{len(results)} runs already there, none to run")
+        echo(f"{counted(len(results), 'run')} already there, none to run")
         return finish(out, results, echo)
 
     started_here = not ray.is_initialized()
@@ -132,7 +132,7 @@ def _run_tasks(
     except KeyboardInterrupt:
         for ref in pending:
             ray.cancel(ref, force=True)
-        echo(f"cancelled {len(pending)} runs; finished runs are kept, a rerun does the others")
+        echo(f"cancelled {counted(len(pending), 'run')}; finished runs are kept, a rerun does the others")
         raise
     finally:
         bar.close()

@@ -275,20 +275,20 @@ def survey(
     if mismatched:
         shown = "; ".join(mismatched[:3]) + (f"; and {len(mismatched) - 3} more" if len(mismatched) > 3 else "")
         raise ReproduceError(
-            f"{len(mismatched)} runs in {out} were made under another protocol: {shown}. Give the protocol they were "
+            f"{out} holds {counted(len(mismatched), 'run')} made under another protocol: {shown}. Give the protocol they were "
             "made under, another --out, or --redo to train them again (the old runs move to superseded/)"
         )
     if changed:  # --redo on a folder of another protocol: the runs this call does not ask for move aside too
         asked = {run_dir(out, result_row(row, protocol), seed) for row in protocol.rows for seed in protocol.seeds}
         others = _made_under_another(out, protocol, legacy, asked)
         if others:
-            echo(f"warning: {len(others)} runs in {out} that this call does not ask for were made under the folder's "
-                 f"protocol of before ({', '.join(str(f.relative_to(out)) for f in others[:5])}"
-                 f"{', ...' if len(others) > 5 else ''}): they move to superseded/ and are not trained again")  # fmt: skip
+            named = ", ".join(str(f.relative_to(out)) for f in others[:5]) + (", ..." if len(others) > 5 else "")
+            echo(f"warning: {out} holds {counted(len(others), 'run')} that this call does not ask for, made under the "
+                 f"folder's protocol of before ({named}): they move to superseded/ and are not trained again")  # fmt: skip
             aside += others
     for row, count in unrecorded.items():
         echo(
-            f"warning: {count} runs of {row} in {out} record no entry keys (made before config.yml): they are reused as "
+            f"warning: {out} holds {counted(count, 'run')} of {row} with no entry keys (made before config.yml), reused as "
             "runs of the entry as it reads now, unchecked; --redo trains them again"
         )
     return todo, reused, aside
@@ -569,7 +569,7 @@ def reproduce(
             results += run_jobs([(row, seed, protocol, out) for row, seed in todo], workers, retries)
         except KeyboardInterrupt as interrupt:
             done = len(interrupt.args[0]) if interrupt.args else 0
-            echo(f"interrupted: {len(results) + done} runs done, {len(todo) - done} not; "
+            echo(f"interrupted: {counted(len(results) + done, 'run')} done, {len(todo) - done} not; "
                  "the same command resumes the missing ones")  # fmt: skip
             raise
         return finish(out, results, echo)
@@ -602,7 +602,7 @@ def finish(out: Path, results: list[dict[str, Any]], echo: Callable[[str], None]
         write_plot(out, found)
         write_diagnostics_plots(out, found)
         write_train_log_plots(out, found)
-    echo(f"{len(results) - len(failures)} runs done, {len(failures)} failed; results in {out}")
+    echo(f"{counted(len(results) - len(failures), 'run')} done, {len(failures)} failed; results in {out}")
     return results
 
 
@@ -617,12 +617,12 @@ def dry_run(
     # A run of an earlier entry or another protocol is refused here as there (with redo: it is done again)
     todo, _, aside = survey(protocol, out, redo=redo, echo=echo, dry=True)
     if aside:
-        echo(f"{len(aside)} runs of {out} would move to superseded/ ({', '.join(str(f.relative_to(out)) for f in aside[:5])}"
-             f"{', ...' if len(aside) > 5 else ''})")  # fmt: skip
+        named = ", ".join(str(f.relative_to(out)) for f in aside[:5]) + (", ..." if len(aside) > 5 else "")
+        echo(f"{counted(len(aside), 'run')} of {out} would move to superseded/ ({named})")
     n_workers = workers or os.cpu_count() or 1
     echo(f"env {protocol.env_id}; {protocol.timesteps} steps per run; evaluation: {protocol.eval_episodes} episodes every "
          f"{protocol.eval_freq} steps and at the start; best weights: {protocol.final_episodes} episodes")  # fmt: skip
-    echo(f"rows: {', '.join(protocol.rows)}; seeds: {', '.join(map(str, protocol.seeds))}; {len(todo)} runs to do")
+    echo(f"rows: {', '.join(protocol.rows)}; seeds: {', '.join(map(str, protocol.seeds))}; {counted(len(todo), 'run')} to do")
     left = {(row, seed): steps_left(out, row, seed, protocol) for row, seed in todo}
     for (row, seed), steps in left.items():
         if steps < protocol.timesteps:
