@@ -223,7 +223,8 @@ def test_a_call_of_another_budget_or_env_is_refused_before_training(results, cap
     assert sorted(path.name for path in (results / "runs" / "reinforce").iterdir()) == before  # nothing trained
     # --redo makes it a folder of the new protocol: the runs of the old one move aside, even those not asked for
     assert exit_code(["reproduce", *later, "--seeds", "1", "--redo", "--out", str(results)]) == 0
-    assert "holds 1 run that this call does not ask for" in capsys.readouterr().out  # seed 0, not asked for: moved, not trained again
+    # Seed 0, not asked for: moved, not trained again
+    assert "holds 1 run that this call does not ask for" in capsys.readouterr().out
     text = (results / "table.md").read_text()
     assert "Protocol: 1800 steps a run" in text and "| REINFORCE without GAE | 1 |" in text
     assert len(list(results.glob("superseded/*/reinforce/seed*/result.json"))) == 2
