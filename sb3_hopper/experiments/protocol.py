@@ -144,3 +144,8 @@ def _build_rows(protocol: Protocol) -> None:
     for row in protocol.rows:
         _, env, _ = build(run_spec(row, protocol.seeds[0], protocol))
         env.close()
+
+
+def counted(n: int, noun: str) -> str:
+    """``n`` and ``noun``, plural unless ``n`` is 1: ``counted(1, "worker")`` is ``"1 worker"``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"

@@ -15,8 +15,8 @@ from typing import Any
 
 from sb3_hopper import registry
 from sb3_hopper.common.extras import install_command, require
-from sb3_hopper.experiments.protocol import Protocol, check_protocol
-from sb3_hopper.experiments.reproduce import counted, finish, folder_lock, start, train_run
+from sb3_hopper.experiments.protocol import Protocol, check_protocol, counted
+from sb3_hopper.experiments.reproduce import finish, folder_lock, start, train_run
 from sb3_hopper.registry import SAC
 
 RAY_INSTALL = install_command("ray")

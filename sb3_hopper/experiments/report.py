@@ -12,7 +12,7 @@ from sb3_hopper import registry
 from sb3_hopper.common.config import ConfigError
 from sb3_hopper.configs import RunOptions
 from sb3_hopper.experiments.folder import FINAL_EVALUATIONS, KEPT, FolderRuns, read_record, scan, to_stderr
-from sb3_hopper.experiments.protocol import run_dir
+from sb3_hopper.experiments.protocol import counted, run_dir
 from sb3_hopper.run import RunSpec, accepted_overrides, entry_changes
 
 RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
@@ -236,7 +236,7 @@ def write_plot(out: Path, found: FolderRuns | None = None) -> Path:
         mean, std = values.mean(axis=0), values.std(axis=0)
         label = row_label(name, row_runs, protocol, out)
         # A label with overrides can be long: wrapped, so the legend stays inside the figure
-        (line,) = axes.plot(grid, mean, label=textwrap.fill(f"{label} ({len(curves)} seeds)", 90))
+        (line,) = axes.plot(grid, mean, label=textwrap.fill(f"{label} ({counted(len(curves), 'seed')})", 90))
         axes.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
     env = runs[0]["env"] if runs else ""
     axes.set(xlabel="timesteps", ylabel="mean evaluation return", title=f"{env}: mean ± std over seeds")

@@ -46,7 +46,7 @@ from sb3_hopper.experiments.folder import (
     scan,
     write_record,
 )
-from sb3_hopper.experiments.protocol import Protocol, check_protocol, result_row, run_dir, run_spec
+from sb3_hopper.experiments.protocol import Protocol, check_protocol, counted, result_row, run_dir, run_spec
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table, write_train_log_plots
 from sb3_hopper.registry import SAC
 from sb3_hopper.run import STOP_SIGNALS, build, entry_differences, record_differences, resumable, run, spec_record
@@ -154,11 +154,6 @@ def steps_left(out: Path, row: str, seed: int, protocol: Protocol) -> int:
 
 # XLA's flags for one thread (the SBX engine's JAX reads them when it starts)
 XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-
-
-def counted(n: int, noun: str) -> str:
-    """``n`` and ``noun``, plural unless ``n`` is 1: ``counted(1, "worker")`` is ``"1 worker"``."""
-    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def one_thread() -> None:
