@@ -277,9 +277,9 @@ def survey(
         asked = {run_dir(out, result_row(row, protocol), seed) for row in protocol.rows for seed in protocol.seeds}
         others = _made_under_another(out, protocol, legacy, asked)
         if others:
-            named = ", ".join(str(f.relative_to(out)) for f in others[:5]) + (", ..." if len(others) > 5 else "")
             echo(f"warning: {out} holds {counted(len(others), 'run')} that this call does not ask for, made under the "
-                 f"folder's protocol of before ({named}): they move to superseded/ and are not trained again")  # fmt: skip
+                 f"folder's protocol of before ({_first_five(out, others)}): they move to superseded/ and are not "
+                 "trained again")  # fmt: skip
             aside += others
     for row, count in unrecorded.items():
         echo(
@@ -287,6 +287,11 @@ def survey(
             "runs of the entry as it reads now, unchecked; --redo trains them again"
         )
     return todo, reused, aside
+
+
+def _first_five(out: Path, folders: list[Path]) -> str:
+    """The first five of ``folders``, relative to ``out`` and comma-separated, with ``...`` where there are more."""
+    return ", ".join(str(folder.relative_to(out)) for folder in folders[:5]) + (", ..." if len(folders) > 5 else "")
 
 
 def _refused(out: Path, folder: Protocol | None, protocol: Protocol, redo: bool) -> list[str]:
@@ -612,8 +617,7 @@ def dry_run(
     # A run of an earlier entry or another protocol is refused here as there (with redo: it is done again)
     todo, _, aside = survey(protocol, out, redo=redo, echo=echo, dry=True)
     if aside:
-        named = ", ".join(str(f.relative_to(out)) for f in aside[:5]) + (", ..." if len(aside) > 5 else "")
-        echo(f"{counted(len(aside), 'run')} of {out} would move to superseded/ ({named})")
+        echo(f"{counted(len(aside), 'run')} of {out} would move to superseded/ ({_first_five(out, aside)})")
     n_workers = workers or os.cpu_count() or 1
     echo(f"env {protocol.env_id}; {protocol.timesteps} steps per run; evaluation: {protocol.eval_episodes} episodes every "
          f"{protocol.eval_freq} steps and at the start; best weights: {protocol.final_episodes} episodes")  # fmt: skip
