@@ -476,3 +476,9 @@ def test_a_whole_run_left_in_its_temporary_folder_is_taken_not_trained_again(tmp
     reproduce_module.train_run("reinforce", 0, other, tmp_path)
     assert json.loads((final / "result.json").read_text())["spec"]["eval_episodes"] == 2
     assert list(tmp_path.glob("superseded/*/reinforce/.seed0.tmp/result.json"))
+    # Without its config.yml (its entry cannot be checked) it is no whole run, as in its run folder it would not be
+    final.rename(final.parent / ".seed0.tmp")
+    assert reproduce_module.whole_work(tmp_path, "reinforce", 0, other) is not None
+    (final.parent / ".seed0.tmp" / "config.yml").unlink()
+    assert reproduce_module.whole_work(tmp_path, "reinforce", 0, other) is None
+    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, other) == other.timesteps

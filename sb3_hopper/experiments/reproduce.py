@@ -130,12 +130,38 @@ def whole_work(out: Path, row: str, seed: int, protocol: Protocol) -> dict[str, 
     work = work_dir(out, row, seed, protocol)
     if not (work / "result.json").is_file():
         return None
-    result, _ = load_result(work)
+    result, _, differences_ = read_run(work, row, seed, protocol)
+    # One of before result.json recorded its spec is no run of this code's (legacy=None would guess its protocol)
+    return result if result is not None and result.get("spec") and not differences_ else None
+
+
+def read_run(
+    folder: Path, row: str, seed: int, protocol: Protocol, legacy: Protocol | None = None
+) -> tuple[dict[str, Any] | None, str | None, list[str]]:
+    """
+    A run folder read as the run of (row, seed) under ``protocol``, the one test of :func:`survey` (a run folder)
+    and :func:`whole_work` (a temporary one): its result, what makes it no whole run of that identity (an unreadable
+    or incomplete ``result.json``, another row or seed, a recorded spec without its ``config.yml``), and how it
+    differs from this call's run (its recorded spec, else for a run of before that record what it recorded itself
+    and ``legacy``, the folder's protocol; then its entry's keys). A run is reused where it has no differences.
+
+    :return: (result, None, differences), or (None, problem, []) where it is no whole run of (row, seed)
+    """
+    result, problem = load_result(folder)
+    if result is not None:
+        problem = identity_problem(result, result_row(row, protocol), seed)
+        if problem is None and result.get("spec") and not (folder / "config.yml").is_file():
+            problem = MISSING_CONFIG
+    if result is None or problem is not None:
+        return None, problem, []
     spec = run_spec(row, seed, protocol)
-    if (result is None or identity_problem(result, result_row(row, protocol), seed) is not None
-            or record_differences(result.get("spec") or {}, spec_record(spec)) or entry_differences(work, spec)):  # fmt: skip
-        return None
-    return result
+    if result.get("spec"):
+        differences_ = record_differences(result["spec"], spec_record(spec))
+    else:  # made before result.json recorded its spec: what it recorded itself, the folder's record the rest
+        made, wanted = run_fields(result, folder, legacy), protocol_fields(result_row(row, protocol), protocol)
+        differences_ = [f"{key}: {made.get(key)!r} -> {value!r}" for key, value in wanted.items()
+                        if made.get(key) != value]  # fmt: skip
+    return result, None, differences_ or entry_differences(folder, spec)
 
 
 def steps_left(out: Path, row: str, seed: int, protocol: Protocol) -> int:
@@ -235,12 +261,7 @@ def survey(
             if not folder.exists():
                 todo.append((row, seed))
                 continue
-            result, problem = load_result(folder)
-            if result is not None:
-                problem = identity_problem(result, result_row(row, protocol), seed)
-                if problem is None and result.get("spec") and not (folder / "config.yml").is_file():
-                    problem = MISSING_CONFIG
-                result = None if problem is not None else result
+            result, problem, differences_ = read_run(folder, row, seed, protocol, legacy)
             if result is None:
                 moved = (
                     "it would move to superseded/ and be done again" if dry else "it is moved to superseded/ and done again"
@@ -249,14 +270,6 @@ def survey(
                 aside.append(folder)
                 todo.append((row, seed))
                 continue
-            spec = run_spec(row, seed, protocol)
-            if result.get("spec"):
-                differences_ = record_differences(result["spec"], spec_record(spec))
-            else:  # made before result.json recorded its spec: what it recorded itself, the folder's record the rest
-                made, wanted = run_fields(result, folder, legacy), protocol_fields(result_row(row, protocol), protocol)
-                differences_ = [f"{key}: {made.get(key)!r} -> {value!r}" for key, value in wanted.items()
-                                if made.get(key) != value]  # fmt: skip
-            differences_ = differences_ or entry_differences(folder, spec)
             unchecked = not (folder / "config.yml").is_file()  # made before it: its entry's keys are not known
             if redo and (differences_ or unchecked):
                 aside.append(folder)
