@@ -204,3 +204,45 @@ def test_a_run_stopped_in_its_final_evaluation_keeps_its_training(tmp_path, algo
     assert result["timesteps"] == 1200 and result["evaluations"] == 7
     assert np.load(folder / "evaluations.npz")["timesteps"].tolist() == list(range(0, 1201, 200))
     assert checkpoint.find(folder) is None
+
+
+@pytest.mark.parametrize(
+    ("buffer_size", "optimize"), [(5000, False), (5000, True), (250, False)], ids=["filling", "optimized", "full"]
+)
+def test_a_checkpoints_replay_buffer_is_the_models_after_loading(tmp_path, buffer_size, optimize):
+    from stable_baselines3 import SAC
+
+    kwargs = dict(optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False}) if optimize else {}
+    model = SAC("MlpPolicy", "Pendulum-v1", buffer_size=buffer_size, learning_starts=300, seed=0, **kwargs)
+    model.learn(400)  # 400 transitions: a buffer of 5000 not full, one of 250 full and wrapped
+    buffer = model.replay_buffer
+    checkpoint.save_buffer(model, tmp_path / "trimmed.pkl")
+    model.save_replay_buffer(tmp_path / "whole.pkl")
+    trimmed, whole = ((tmp_path / name).stat().st_size for name in ("trimmed.pkl", "whole.pkl"))
+    if buffer.full:
+        assert trimmed == whole
+    else:  # its 401 slots of 5000 (the transitions and the one after), not the preallocated whole
+        assert trimmed < whole * 0.15
+
+    loaded = SAC("MlpPolicy", "Pendulum-v1", buffer_size=buffer_size, seed=1, **kwargs)
+    loaded.load_replay_buffer(tmp_path / "trimmed.pkl")
+    checkpoint.restore_buffer(loaded.replay_buffer)
+    again = loaded.replay_buffer
+    assert (again.pos, again.full, again.buffer_size) == (buffer.pos, buffer.full, buffer.buffer_size)
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        mine, theirs = getattr(buffer, name, None), getattr(again, name, None)
+        if mine is None:  # optimize_memory_usage keeps no next_observations
+            assert theirs is None
+        else:
+            assert theirs.dtype == mine.dtype
+            np.testing.assert_array_equal(theirs, mine)
+    # It samples as the model's: the same indices give the same transitions, the next observations included
+    np.random.seed(3)
+    first = buffer.sample(64)
+    np.random.seed(3)
+    second = again.sample(64)
+    for a, b in zip(first, second, strict=True):
+        if a is None:  # a field of the samples this buffer has not (n-step discounts)
+            assert b is None
+        else:
+            np.testing.assert_array_equal(a.cpu().numpy(), b.cpu().numpy())

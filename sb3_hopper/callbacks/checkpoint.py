@@ -3,14 +3,14 @@ Checkpoints of a run, so that a run stopped mid-way (a killed process, a session
 where its last checkpoint left it instead of from the start.
 
 A checkpoint is the folder ``RUN/checkpoint/``: the model (``model.zip``: parameters, optimizer states, timestep
-and update counts), the replay buffer of an off-policy model (``replay_buffer.pkl``), the training VecNormalize
-statistics (``vecnormalize.pkl``), the best weights so far and their statistics, the evaluation curve so far and
-the state of the evaluation callback (``evaluation.npz``), ``diagnostics.csv`` and ``train_log.csv`` so far, and
-``checkpoint.json`` (the
-run's spec, its timesteps, the training seconds so far, the resumptions before). It is written into
-``checkpoint.tmp/`` and then swapped in by two renames (the checkpoint of before becomes ``checkpoint.old/`` for
-the moment between them), so a kill at any moment leaves a whole checkpoint: :func:`find` takes ``checkpoint/``,
-or ``checkpoint.old/`` where the kill came between the renames.
+and update counts), the replay buffer of an off-policy model (``replay_buffer.pkl``; while it is not full, its
+transitions so far alone: :func:`save_buffer`), the training VecNormalize statistics (``vecnormalize.pkl``), the
+best weights so far and their statistics, the evaluation curve so far and the state of the evaluation callback
+(``evaluation.npz``), ``diagnostics.csv`` and ``train_log.csv`` so far, and ``checkpoint.json`` (the run's spec,
+its timesteps, the training seconds so far, the resumptions before). It is written into ``checkpoint.tmp/`` and
+then swapped in by two renames (the checkpoint of before becomes ``checkpoint.old/`` for the moment between them),
+so a kill at any moment leaves a whole checkpoint: :func:`find` takes ``checkpoint/``, or ``checkpoint.old/`` where
+the kill came between the renames.
 
 Checkpoints are taken at the start of a rollout, right after an update: an on-policy model's rollout buffer is
 then empty and an off-policy model has stored every transition so far. One more is taken at the end of ``learn()``
@@ -20,6 +20,7 @@ training envs' own state: they start new episodes (from the run's seed and the t
 SB3's ``learn`` after ``load`` does, so a resumed run is not the same, step for step, as one never stopped.
 """
 
+import copy
 import json
 import os
 import shutil
@@ -29,8 +30,10 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.save_util import save_to_pkl
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_hopper.callbacks.auc_eval import AUCEvalCallback
@@ -42,6 +45,38 @@ CHECKPOINT = "checkpoint"
 FORMAT = "sb3-hopper checkpoint"
 # Copied into the checkpoint from the run folder, and back on resuming: what the run folder held at the checkpoint
 _RUN_FILES = ("best_model.zip", "best_model_vecnormalize.pkl", "diagnostics.csv", "train_log.csv")
+
+
+def save_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
+    """
+    ``model``'s replay buffer into ``path``, as ``save_replay_buffer`` writes it, but while a plain
+    :class:`~stable_baselines3.common.buffers.ReplayBuffer` is not full, only its transitions so far and the slot
+    after them (where an ``optimize_memory_usage`` buffer keeps the last next observation): SB3 preallocates the
+    buffer, and written whole a 1M buffer of Hopper-v4 is ~190 MB from the first checkpoint on (the report's SAC).
+    :func:`restore_buffer` gives the arrays their length back. A buffer of another class is written whole.
+    """
+    buffer = model.replay_buffer
+    if type(buffer) is not ReplayBuffer or buffer.full or buffer.pos + 1 >= buffer.buffer_size:
+        model.save_replay_buffer(path)
+        return
+    trimmed = copy.copy(buffer)  # the same arrays; the copy's are views of their filled part, pickled alone
+    for name, value in vars(buffer).items():
+        if isinstance(value, np.ndarray) and len(value) == buffer.buffer_size:
+            setattr(trimmed, name, value[: buffer.pos + 1])
+    save_to_pkl(path, trimmed, model.verbose)
+
+
+def restore_buffer(buffer: ReplayBuffer) -> None:
+    """Give the arrays of a buffer that :func:`save_buffer` wrote trimmed their length back (zeros after the slot
+    after the last transition, as a new buffer's); a buffer written whole is left as it is."""
+    end = buffer.pos + 1
+    if type(buffer) is not ReplayBuffer or buffer.full or end >= buffer.buffer_size:
+        return
+    for name, value in list(vars(buffer).items()):
+        if isinstance(value, np.ndarray) and len(value) == end:
+            whole = np.zeros((buffer.buffer_size, *value.shape[1:]), dtype=value.dtype)
+            whole[:end] = value
+            setattr(buffer, name, whole)
 
 
 def _fsynced(folder: Path) -> None:
@@ -151,7 +186,7 @@ class RunCheckpoint(BaseCallback):
         work.mkdir(parents=True)
         model.save(work / "model.zip")
         if isinstance(model, OffPolicyAlgorithm) and not finished:  # the finished one trains no more: no buffer
-            model.save_replay_buffer(work / "replay_buffer.pkl")
+            save_buffer(model, work / "replay_buffer.pkl")
         statistics = model.get_vec_normalize_env()
         if statistics is not None:
             statistics.save(str(work / "vecnormalize.pkl"))
@@ -206,6 +241,7 @@ def restore_model(checkpoint: Path, model: BaseAlgorithm, env: VecEnv, device: A
     loaded = type(model).load(checkpoint / "model.zip", env=env, device=device)
     if isinstance(loaded, OffPolicyAlgorithm) and (checkpoint / "replay_buffer.pkl").is_file():
         loaded.load_replay_buffer(checkpoint / "replay_buffer.pkl")
+        restore_buffer(loaded.replay_buffer)  # type: ignore[arg-type]
     # The envs start anew: the observation saved with the model is not theirs
     loaded._last_obs = None  # type: ignore[assignment]
     loaded.set_random_seed(seed + loaded.num_timesteps)
