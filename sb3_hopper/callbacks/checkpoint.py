@@ -47,6 +47,11 @@ FORMAT = "sb3-hopper checkpoint"
 _RUN_FILES = ("best_model.zip", "best_model_vecnormalize.pkl", "diagnostics.csv", "train_log.csv")
 
 
+def _trimmed(buffer: Any) -> bool:
+    """Whether :func:`save_buffer` writes ``buffer`` as its filled part: a plain ``ReplayBuffer`` not yet full."""
+    return type(buffer) is ReplayBuffer and not buffer.full and buffer.pos + 1 < buffer.buffer_size
+
+
 def save_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
     """
     ``model``'s replay buffer into ``path``, as ``save_replay_buffer`` writes it, but while a plain
@@ -56,7 +61,7 @@ def save_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
     :func:`restore_buffer` gives the arrays their length back. A buffer of another class is written whole.
     """
     buffer = model.replay_buffer
-    if type(buffer) is not ReplayBuffer or buffer.full or buffer.pos + 1 >= buffer.buffer_size:
+    if buffer is None or not _trimmed(buffer):
         model.save_replay_buffer(path)
         return
     trimmed = copy.copy(buffer)  # the same arrays; the copy's are views of their filled part, pickled alone
@@ -69,9 +74,9 @@ def save_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
 def restore_buffer(buffer: ReplayBuffer) -> None:
     """Give the arrays of a buffer that :func:`save_buffer` wrote trimmed their length back (zeros after the slot
     after the last transition, as a new buffer's); a buffer written whole is left as it is."""
-    end = buffer.pos + 1
-    if type(buffer) is not ReplayBuffer or buffer.full or end >= buffer.buffer_size:
+    if not _trimmed(buffer):
         return
+    end = buffer.pos + 1
     for name, value in list(vars(buffer).items()):
         if isinstance(value, np.ndarray) and len(value) == end:
             whole = np.zeros((buffer.buffer_size, *value.shape[1:]), dtype=value.dtype)
