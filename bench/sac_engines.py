@@ -16,7 +16,6 @@ import json
 import os
 import platform
 import statistics
-import sys
 import time
 import warnings
 from pathlib import Path
@@ -25,6 +24,7 @@ from typing import Any
 import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.env_util import make_vec_env
+from throughput import command_line
 
 from sb3_hopper import ReportSAC
 from sb3_hopper.sac import sac_class
@@ -83,7 +83,7 @@ def main() -> None:
     import jax
 
     meta = {
-        "command": "python " + " ".join(sys.argv),
+        "command": command_line(),
         "cpu_count": os.cpu_count(),
         "torch_threads": th.get_num_threads(),
         "xla_flags": os.environ.get("XLA_FLAGS"),

@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import platform
+import shlex
 import statistics
 import sys
 import time
@@ -67,6 +68,20 @@ class Group:
     vec_env: str
     num_threads: int | None
     cases: list[Case]
+
+
+def command_line() -> str:
+    """The command that ran, as a shell would take it, with paths under the working directory written relative.
+
+    A results file names what made it and nothing of the machine it ran on.
+    """
+    cwd = Path.cwd()
+
+    def relative(arg: str) -> str:
+        path = Path(arg)
+        return str(path.relative_to(cwd)) if path.is_absolute() and path.is_relative_to(cwd) else arg
+
+    return "python " + shlex.join(relative(arg) for arg in sys.argv)
 
 
 def groups(sac_steps: int) -> list[Group]:
@@ -195,7 +210,7 @@ def main() -> None:
         rows += run_group(group, args.steps, args.repeats)
 
     meta = {
-        "command": "python " + " ".join(sys.argv),
+        "command": command_line(),
         "env": ENV_ID,
         "steps_per_repeat": args.steps,
         "sac_steps_per_repeat": args.sac_steps,

@@ -19,3 +19,18 @@ def test_example_runs(page, block, tmp_path, monkeypatch):
         .replace("n_eval_episodes=20", "n_eval_episodes=1")
     )
     exec(compile(small, str(page), "exec"), {})
+
+
+def test_a_recorded_command_names_no_path_of_the_machine_it_ran_on():
+    """A benchmark's results record the command that made them (`bench/throughput.py`, `bench/sac_engines.py`).
+
+    An absolute path in it is the machine's, not the repository's, and cannot be run anywhere else.
+    """
+    recorded = [
+        (str(path.relative_to(ROOT)), command)
+        for path in sorted((ROOT / "bench" / "results").rglob("*.json"))
+        for command in re.findall(r'"command": "((?:[^"\\]|\\.)*)"', path.read_text())
+    ]
+    assert recorded, "no recorded command found under bench/results"
+    absolute = [(path, command) for path, command in recorded if re.search(r"(^|\s)'?/", command)]
+    assert not absolute, f"commands with an absolute path: {absolute}"
