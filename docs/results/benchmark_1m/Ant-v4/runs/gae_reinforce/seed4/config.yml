@@ -1,0 +1,34 @@
+algo: gae_reinforce
+env: Ant-v4
+seed: 4
+n_timesteps: 1000000
+config: null
+vec_env: dummy
+sac_backend: sb3
+hyperparams:
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  critic_learning_rate: 0.001
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_critic_updates: 80
+resolved:
+  learning_rate: 0.0003
+  critic_learning_rate: 0.001
+  n_steps: null
+  n_episodes: 1
+  gamma: 0.99
+  gae_lambda: 0.95
+  critic_target: monte_carlo
+  n_critic_updates: 80
+  ent_coef: 0.0
+  max_grad_norm: null
+  normalize_advantage: false
+  discounted_policy_gradient: false
+  handle_timeout_termination: true
+  tensorboard_log: null
+  policy_kwargs: {}
+  verbose: 0
+  seed: 4
+  device: device(type='cpu')
