@@ -85,7 +85,9 @@ UNTRAINED = {
 SEEDS = 5
 FEWER_SEEDS = (
     "Their other seeds are not run yet: the benchmark's runs are made over several sessions of 2 cores, a folder "
-    "committed as its runs complete (the plan and its cost: `docs/results/benchmark_1m/README.md`)."
+    "committed as its runs complete, and the PPO anchor's plan is 3 seeds a task, 5 where compute allows: its runs "
+    "are the benchmark's longest, 28-63 min of training each on one core here, and the cores went to the rows of this "
+    "package first (the plan and its cost: `docs/results/benchmark_1m/README.md`)."
 )
 BEGIN, END = "<!-- beyond-hopper: bench/benchmark.py -->", "<!-- /beyond-hopper -->"
 PAGE = "docs/results/benchmark.md"
