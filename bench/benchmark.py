@@ -248,7 +248,8 @@ def hopper_section() -> list[str]:
         "",
         "The tuned entries on Hopper-v4 from `docs/results/tuned_1m` (the same protocol, its evaluation episodes run "
         "one env at a time; [tuning.md](tuning.md)), and the v5 check rows of each task: the same entry on the v5 id "
-        "(`docs/results/benchmark_1m/ENV-v5`).",
+        "(`docs/results/benchmark_1m/ENV-v5`), 3 seeds each: a check of whether v5 falls in v4's range, not a "
+        "benchmark row of its own.",
         "",
         "| row | best weights (50 episodes) | final (last 3 evaluations) | kept | normalized AUC | seeds | worker-hours |",
         "|---|---|---|---|---|---|---|",
