@@ -85,9 +85,12 @@ UNTRAINED = {
 SEEDS = 5
 FEWER_SEEDS = (
     "Their other seeds are not run yet: the benchmark's runs are made over several sessions of 2 cores, a folder "
-    "committed as its runs complete, and the PPO anchor's plan is 3 seeds a task, 5 where compute allows: its runs "
-    "are the benchmark's longest, 28-63 min of training each on one core here, and the cores went to the rows of this "
-    "package first (the plan and its cost: `docs/results/benchmark_1m/README.md`)."
+    "committed as its runs complete (the plan and its cost: `docs/results/benchmark_1m/README.md`)."
+)
+# The PPO anchor's plan (issue 27): 3 seeds a task, 5 where compute allows
+ANCHOR_FEWER = (
+    "The PPO anchor's plan is 3 seeds a task, 5 where compute allows: its runs take {low:.0f}-{high:.0f} min each "
+    "on one core here (this task's), and the cores went to this package's rows first."
 )
 BEGIN, END = "<!-- beyond-hopper: bench/benchmark.py -->", "<!-- /beyond-hopper -->"
 PAGE = "docs/results/benchmark.md"
@@ -163,6 +166,9 @@ def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]
     short = [f"`{row}` ({len(by_row.get(row, []))})" for row in ROWS if len(by_row.get(row, [])) < SEEDS]
     if short:
         lines += ["", f"Rows below {SEEDS} seeds: {', '.join(short)}. {FEWER_SEEDS}"]
+        anchor = [run["train_seconds"] / 60 for run in by_row.get("ppo_zoo", [])]
+        if anchor and len(anchor) < SEEDS:
+            lines[-1] += " " + ANCHOR_FEWER.format(low=min(anchor), high=max(anchor))
     lines += ["", f"Public numbers at 1M steps ({task}; none of them is this protocol):", ""]
     lines += ["| source | return | metric |", "|---|---|---|"]
     lines += [f"| {source} | {value:.0f} | {metric} |" for source, metric, value in PUBLIC[task]]
