@@ -34,3 +34,15 @@ def test_a_recorded_command_names_no_path_of_the_machine_it_ran_on():
     assert recorded, "no recorded command found under bench/results"
     absolute = [(path, command) for path, command in recorded if re.search(r"(^|\s)'?/", command)]
     assert not absolute, f"commands with an absolute path: {absolute}"
+
+
+def test_a_command_is_recorded_as_a_shell_takes_it_with_the_checkouts_paths_relative(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "bench"))
+    from throughput import command_line
+
+    monkeypatch.chdir(tmp_path)
+    outside = tmp_path.parent / "elsewhere"
+    argv = ["bench/throughput.py", "--groups", "DummyVecEnv, 8", "--out", str(tmp_path / "bench" / "x"), str(outside)]
+    monkeypatch.setattr("sys.argv", argv)
+    # Quoted where a shell splits, relative under the working directory, and a path outside it left as it is
+    assert command_line() == f"python bench/throughput.py --groups 'DummyVecEnv, 8' --out bench/x {outside}"
