@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from compare_public import PUBLIC as HOPPER_PUBLIC
 from report_table import write_between
 
 from sb3_hopper import registry
@@ -67,11 +68,14 @@ TIANSHOU_100K = (
 )
 CROSSQ = "CrossQ paper: CrossQ (not SAC), IQM of 10 seeds at 100k steps, read from its figure (± 5%)"
 SAC_PUBLIC: dict[str, list[tuple[str, str, float]]] = {
-    "Hopper": [("Tianshou SAC", TIANSHOU_100K, 2614), ("CrossQ", CROSSQ, 2450)],
+    "Hopper": [("Tianshou SAC", TIANSHOU_100K, HOPPER_PUBLIC["sac_auto"][2]), ("CrossQ", CROSSQ, 2450)],
     "Walker2d": [("Tianshou SAC", TIANSHOU_100K, 1305), ("CrossQ", CROSSQ, 3260)],
     "HalfCheetah": [("Tianshou SAC", TIANSHOU_100K, 6515), ("CrossQ", CROSSQ, 7310)],
     "Ant": [("Tianshou SAC", TIANSHOU_100K, 1020), ("CrossQ", CROSSQ, 2390)],
 }
+# The issue's AUC target, where it sets one: Tianshou SAC's normalized AUC over its 100k steps (Hopper: the run of its
+# final above, the same seeds' curves)
+SAC_AUC_TARGETS = {"Hopper": (f"{HOPPER_PUBLIC['sac_auto'][0]}'s", HOPPER_PUBLIC["sac_auto"][1])}
 # Where the untrained policy already scores near a target (its evaluation at step 0)
 UNTRAINED = {
     "Ant": (
@@ -143,6 +147,11 @@ def untrained_line(task: str, folder: Path, by_row: dict[str, list[dict[str, Any
     return line
 
 
+def against(score: float, target: float) -> str:
+    """A score against a target: met, by how much above it, or missed, by how much."""
+    return f"met (+{score - target:.0f})" if score >= target else f"missed by {target - score:.0f}"
+
+
 def best_ours(by_row: dict[str, list[dict[str, Any]]], rows: tuple[str, ...]) -> tuple[str, float] | None:
     """The row of ``rows`` with the highest mean final, and that final (None: none of them has runs)."""
     scored = [(row, final(by_row[row])) for row in rows if by_row.get(row)]
@@ -181,9 +190,7 @@ def task_section(task: str) -> tuple[list[str], dict[str, list[dict[str, Any]]]]
             verdict = "not run yet"
         else:
             row, score = best
-            verdict = f"`{row}` {score:.0f}: " + (
-                f"met (+{score - value:.0f})" if score >= value else f"missed by {value - score:.0f}"
-            )
+            verdict = f"`{row}` {score:.0f}: {against(score, value)}"
         lines.append(f"- {name}: final >= {value:.0f} ({what}): {verdict}; the PPO anchor's final: {anchor}.")
     if by_row:
         figure = (folder / "learning_curves.png").relative_to(RESULTS)
@@ -289,6 +296,20 @@ def v5_verdict(task: str, row: str, v5: list[dict[str, Any]], v4: list[dict[str,
     )
 
 
+def sac_margin(task: str, by_row: dict[str, list[dict[str, Any]]]) -> str:
+    """One task's line of margins: our best SAC row's mean final against each public SAC number at 100k."""
+    best = best_ours(by_row, SAC_ROWS)
+    if best is None:
+        return f"- {task}-v4: not run yet."
+    row, score = best
+    verdicts = [f"{source} {value:.0f}: {against(score, value)}" for source, _, value in SAC_PUBLIC[task]]
+    if task in SAC_AUC_TARGETS:
+        auc = float(np.mean([run["auc_normalized"] for run in by_row[row]]))
+        source, value = SAC_AUC_TARGETS[task]
+        verdicts.append(f"normalized AUC {auc:.0f} against {source} {value:.0f}: {against(auc, value)}")
+    return f"- {task}-v4, `{row}` final {score:.0f} ({len(by_row[row])} seeds): {'; '.join(verdicts)}."
+
+
 def sac_section() -> list[str]:
     """The tuned SAC entry at 100k steps on each task (``docs/results/benchmark_sac_100k/ENV-v4``), beside the public
     SAC numbers at that budget."""
@@ -308,6 +329,7 @@ def sac_section() -> list[str]:
         "worker-hours | public SAC at 100k |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+    margins = []
     for task in ("Hopper", *TASKS):
         # Hopper's row: the adopted entry's 5 seeds under the report's dense protocol (its screen's)
         folder = RESULTS / "tuned_sac_100k" if task == "Hopper" else SAC_FOLDERS / f"{task}-v4"
@@ -320,6 +342,9 @@ def sac_section() -> list[str]:
         for row in rows:
             cells = row_line(f"{registry.REGISTRY[row].label} (`{row}`)", by_row.get(row, []))
             lines.append(f"| {task}-v4 {cells} {public} |")
+        margins.append(sac_margin(task, by_row))
+    lines += ["", "Our mean final against the public numbers at 100k (a task's SAC row with the highest mean final):", ""]
+    lines += margins
     sources = sorted({(source, metric) for entries in SAC_PUBLIC.values() for source, metric, _ in entries})
     lines += ["", "The public numbers' metrics (none of them is this protocol):", ""]
     lines += [f"- {metric}." for _, metric in sources]
