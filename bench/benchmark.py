@@ -73,8 +73,7 @@ SAC_PUBLIC: dict[str, list[tuple[str, str, float]]] = {
     "HalfCheetah": [("Tianshou SAC", TIANSHOU_100K, 6515), ("CrossQ", CROSSQ, 7310)],
     "Ant": [("Tianshou SAC", TIANSHOU_100K, 1020), ("CrossQ", CROSSQ, 2390)],
 }
-# The issue's AUC target, where it sets one: Tianshou SAC's normalized AUC over its 100k steps (Hopper: the run of its
-# final above, the same seeds' curves)
+# The issue's AUC target, set on Hopper only: the normalized AUC of the same Tianshou SAC runs as its final above
 SAC_AUC_TARGETS = {"Hopper": (f"{HOPPER_PUBLIC['sac_auto'][0]}'s", HOPPER_PUBLIC["sac_auto"][1])}
 # Where the untrained policy already scores near a target (its evaluation at step 0)
 UNTRAINED = {
