@@ -295,8 +295,9 @@ def v5_verdict(task: str, row: str, v5: list[dict[str, Any]], v4: list[dict[str,
     )
 
 
-def sac_margin(task: str, by_row: dict[str, list[dict[str, Any]]]) -> str:
-    """One task's line of margins: our best SAC row's mean final against each public SAC number at 100k."""
+def sac_margin(task: str, folder: Path, by_row: dict[str, list[dict[str, Any]]]) -> str:
+    """One task's line of margins: our best SAC row's mean final against each public SAC number at 100k, and, where
+    the untrained policy already scores near them (``UNTRAINED``), what it scores in these runs."""
     best = best_ours(by_row, SAC_ROWS)
     if best is None:
         return f"- {task}-v4: not run yet."
@@ -306,12 +307,16 @@ def sac_margin(task: str, by_row: dict[str, list[dict[str, Any]]]) -> str:
         auc = float(np.mean([run["auc_normalized"] for run in by_row[row]]))
         source, value = SAC_AUC_TARGETS[task]
         verdicts.append(f"normalized AUC {auc:.0f} against {source} {value:.0f}: {against(auc, value)}")
-    return f"- {task}-v4, `{row}` final {score:.0f} ({len(by_row[row])} seeds): {'; '.join(verdicts)}."
+    line = f"- {task}-v4, `{row}` final {score:.0f} ({len(by_row[row])} seeds): {'; '.join(verdicts)}."
+    if task in UNTRAINED:
+        starts = [float(load_curve(folder, row, run["seed"])[1][0]) for run in by_row[row]]
+        line += f" The untrained policy scores {np.mean(starts):.0f} in these runs (their evaluation at step 0)."
+    return line
 
 
-def sac_section() -> list[str]:
+def sac_section() -> tuple[list[str], dict[str, dict[str, list[dict[str, Any]]]]]:
     """The tuned SAC entry at 100k steps on each task (``docs/results/benchmark_sac_100k/ENV-v4``), beside the public
-    SAC numbers at that budget."""
+    SAC numbers at that budget; and each task's runs by row."""
     lines = [
         "## SAC at 100k steps",
         "",
@@ -328,11 +333,11 @@ def sac_section() -> list[str]:
         "worker-hours | public SAC at 100k |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    margins = []
+    margins, found = [], {}
     for task in ("Hopper", *TASKS):
         # Hopper's row: the adopted entry's 5 seeds under the report's dense protocol (its screen's)
         folder = RESULTS / "tuned_sac_100k" if task == "Hopper" else SAC_FOLDERS / f"{task}-v4"
-        by_row = runs_of(folder)
+        by_row = found[task] = runs_of(folder)
         if by_row:
             write_table(folder)
             write_plot(folder)
@@ -341,25 +346,44 @@ def sac_section() -> list[str]:
         for row in rows:
             cells = row_line(f"{registry.REGISTRY[row].label} (`{row}`)", by_row.get(row, []))
             lines.append(f"| {task}-v4 {cells} {public} |")
-        margins.append(sac_margin(task, by_row))
+        margins.append(sac_margin(task, folder, by_row))
     lines += ["", "Our mean final against the public numbers at 100k (a task's SAC row with the highest mean final):", ""]
     lines += margins
     sources = sorted({(source, metric) for entries in SAC_PUBLIC.values() for source, metric, _ in entries})
     lines += ["", "The public numbers' metrics (none of them is this protocol):", ""]
     lines += [f"- {metric}." for _, metric in sources]
-    return [*lines, ""]
+    return [*lines, ""], found
 
 
-def readme_table(found: dict[str, dict[str, list[dict[str, Any]]]]) -> str:
+def ours_cell(by_row: dict[str, list[dict[str, Any]]], rows: tuple[str, ...]) -> str:
+    best = best_ours(by_row, rows)
+    return "not run yet" if best is None else f"{best[1]:.0f} (`{best[0]}`, {len(by_row[best[0]])} seeds)"
+
+
+def readme_table(
+    found: dict[str, dict[str, list[dict[str, Any]]]], sac_found: dict[str, dict[str, list[dict[str, Any]]]]
+) -> str:
+    """The README's two tables: per task, our best on-policy final at 1M beside the best public on-policy number, and
+    the tuned SAC entry's final at 100k beside Tianshou's SAC (the public SAC number of that budget and metric)."""
     lines = [
         "| task | ours: best on-policy final at 1M | best public on-policy number at 1M |",
         "|---|---|---|",
     ]
     for task in TASKS:
-        best = best_ours(found[task], ON_POLICY_OURS)
-        ours = "not run yet" if best is None else f"{best[1]:.0f} (`{best[0]}`, {len(found[task][best[0]])} seeds)"
         source, metric, value = max(PUBLIC[task], key=lambda item: item[2])
-        lines.append(f"| {task}-v4 | {ours} | {value:.0f} ({source}; {metric.split(':')[1].strip()}) |")
+        lines.append(f"| {task}-v4 | {ours_cell(found[task], ON_POLICY_OURS)} | {value:.0f} ({source}; "
+                     f"{metric.split(':')[1].strip()}) |")  # fmt: skip
+    lines += [
+        "",
+        "SAC at 100k steps (10 evaluation episodes every 5000 steps, best weights over 50), our tuned entry's final "
+        f"beside Tianshou's SAC ({TIANSHOU_100K.split(':')[1].strip()}; its 100k are 110k env steps):",
+        "",
+        "| task | ours: tuned SAC final at 100k | Tianshou SAC at 100k |",
+        "|---|---|---|",
+    ]
+    for task in TASKS:
+        (value,) = [value for source, _, value in SAC_PUBLIC[task] if source == "Tianshou SAC"]
+        lines.append(f"| {task}-v4 | {ours_cell(sac_found[task], SAC_ROWS)} | {value:.0f} |")
     lines.append(f"\nEvery row, the PPO anchor run here and the public numbers: [{PAGE}]({PAGE}).")
     return "\n".join(lines) + "\n"
 
@@ -384,10 +408,11 @@ def main(argv: list[str] | None = None) -> int:
         section, found[task] = task_section(task)
         lines += section
     lines += hopper_section()
-    lines += sac_section()
+    sac_lines, sac_found = sac_section()
+    lines += sac_lines
     page = "\n".join(lines)
     (ROOT / PAGE).write_text(page)
-    write_between(args.readme, BEGIN, END, readme_table(found))
+    write_between(args.readme, BEGIN, END, readme_table(found, sac_found))
     print(page)
     return 0
 
