@@ -309,9 +309,14 @@ def sac_margin(task: str, folder: Path, by_row: dict[str, list[dict[str, Any]]])
         verdicts.append(f"normalized AUC {auc:.0f} against {source} {value:.0f}: {against(auc, value)}")
     line = f"- {task}-v4, `{row}` final {score:.0f} ({len(by_row[row])} seeds): {'; '.join(verdicts)}."
     if task in UNTRAINED:
-        starts = [float(load_curve(folder, row, run["seed"])[1][0]) for run in by_row[row]]
-        line += f" The untrained policy scores {np.mean(starts):.0f} in these runs (their evaluation at step 0)."
+        score = untrained(folder, row, by_row[row])
+        line += f" The untrained policy scores {score:.0f} in these runs (their evaluation at step 0)."
     return line
+
+
+def untrained(folder: Path, row: str, runs: list[dict[str, Any]]) -> float:
+    """The mean of the runs' evaluations at step 0: what the untrained policy scores."""
+    return float(np.mean([load_curve(folder, row, run["seed"])[1][0] for run in runs]))
 
 
 def sac_section() -> tuple[list[str], dict[str, dict[str, list[dict[str, Any]]]]]:
@@ -381,9 +386,16 @@ def readme_table(
         "| task | ours: tuned SAC final at 100k | Tianshou SAC at 100k |",
         "|---|---|---|",
     ]
+    floors = []
     for task in TASKS:
         (value,) = [value for source, _, value in SAC_PUBLIC[task] if source == "Tianshou SAC"]
         lines.append(f"| {task}-v4 | {ours_cell(sac_found[task], SAC_ROWS)} | {value:.0f} |")
+        best = best_ours(sac_found[task], SAC_ROWS)
+        if task in UNTRAINED and best is not None:
+            score = untrained(SAC_FOLDERS / f"{task}-v4", best[0], sac_found[task][best[0]])
+            floors.append(f"{task}-v4's untrained policy scores {score:.0f} in these runs (it stands: the healthy reward).")
+    if floors:
+        lines += ["", *floors]
     lines.append(f"\nEvery row, the PPO anchor run here and the public numbers: [{PAGE}]({PAGE}).")
     return "\n".join(lines) + "\n"
 
