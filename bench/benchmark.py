@@ -131,10 +131,15 @@ def row_line(label: str, runs: list[dict[str, Any]]) -> str:
     )
 
 
+def step0_scores(folder: Path, by_row: dict[str, list[dict[str, Any]]]) -> list[float]:
+    """Each run's evaluation at step 0: what the untrained policy scores."""
+    return [float(load_curve(folder, row, run["seed"])[1][0]) for row, runs in by_row.items() for run in runs]
+
+
 def untrained_line(task: str, folder: Path, by_row: dict[str, list[dict[str, Any]]]) -> str:
     """What the policy scores before any update (the evaluation at step 0, mean over every run of the folder): the
     floor a learning curve starts from, which a return target should be read against."""
-    starts = [float(load_curve(folder, row, run["seed"])[1][0]) for row, runs in by_row.items() for run in runs]
+    starts = step0_scores(folder, by_row)
     if not starts:
         return f"The untrained policy's score on {task}-v4: not run yet."
     line = (
@@ -309,14 +314,9 @@ def sac_margin(task: str, folder: Path, by_row: dict[str, list[dict[str, Any]]])
         verdicts.append(f"normalized AUC {auc:.0f} against {source} {value:.0f}: {against(auc, value)}")
     line = f"- {task}-v4, `{row}` final {score:.0f} ({len(by_row[row])} seeds): {'; '.join(verdicts)}."
     if task in UNTRAINED:
-        score = untrained(folder, row, by_row[row])
-        line += f" The untrained policy scores {score:.0f} in these runs (their evaluation at step 0)."
+        start = np.mean(step0_scores(folder, {row: by_row[row]}))
+        line += f" The untrained policy scores {start:.0f} in these runs (their evaluation at step 0)."
     return line
-
-
-def untrained(folder: Path, row: str, runs: list[dict[str, Any]]) -> float:
-    """The mean of the runs' evaluations at step 0: what the untrained policy scores."""
-    return float(np.mean([load_curve(folder, row, run["seed"])[1][0] for run in runs]))
 
 
 def sac_section() -> tuple[list[str], dict[str, dict[str, list[dict[str, Any]]]]]:
@@ -392,8 +392,9 @@ def readme_table(
         lines.append(f"| {task}-v4 | {ours_cell(sac_found[task], SAC_ROWS)} | {value:.0f} |")
         best = best_ours(sac_found[task], SAC_ROWS)
         if task in UNTRAINED and best is not None:
-            score = untrained(SAC_FOLDERS / f"{task}-v4", best[0], sac_found[task][best[0]])
-            floors.append(f"{task}-v4's untrained policy scores {score:.0f} in these runs (it stands: the healthy reward).")
+            start = np.mean(step0_scores(SAC_FOLDERS / f"{task}-v4", {best[0]: sac_found[task][best[0]]}))
+            why = UNTRAINED[task].split(":")[0]  # its first clause: why the untrained policy scores that
+            floors.append(f"{task}-v4's untrained policy scores {start:.0f} in these runs (their step-0 evaluation). {why}.")
     if floors:
         lines += ["", *floors]
     lines.append(f"\nEvery row, the PPO anchor run here and the public numbers: [{PAGE}]({PAGE}).")
