@@ -243,6 +243,9 @@ def load_entry(
         if key not in parameters:
             close = difflib.get_close_matches(key, parameters, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
+            reason = getattr(cls, "refused_arguments", {}).get(key)
+            if reason is not None:  # an SB3 argument this class does not take, and why
+                hint = f": {reason}"
             raise ConfigError(f"{where}: unknown hyperparameter {shown(key)} for {cls.__name__}{hint}")
         if key == "policy_kwargs":
             hyperparams[key] = _parsed(value, key, where)

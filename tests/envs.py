@@ -97,3 +97,28 @@ class InterruptAt(BaseCallback):
         if self.num_timesteps >= self.at_step:
             raise KeyboardInterrupt
         return True
+
+
+class SpaceEnv(gym.Env):
+    """
+    Any observation space with a Box or Discrete action space: observations are samples of the space (from the
+    env's seed), ``episode_length`` steps an episode (terminated), a reward that depends on the action only
+    (``-|a|^2`` for a Box, ``1`` for action 0 of a Discrete): for the wiring of every space, not for learning.
+    """
+
+    def __init__(self, observation_space: spaces.Space, action_space: spaces.Space, episode_length: int = 8):
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.episode_length = episode_length
+        self.t = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.observation_space.seed(int(self.np_random.integers(2**31)))
+        self.t = 0
+        return self.observation_space.sample(), {}
+
+    def step(self, action):
+        self.t += 1
+        reward = -float(np.sum(np.square(action))) if isinstance(self.action_space, spaces.Box) else float(int(action) == 0)
+        return self.observation_space.sample(), reward, self.t >= self.episode_length, False, {}

@@ -85,7 +85,7 @@ CLI_CASES = {
     "budget of no number": (["reproduce", "--timesteps", "many"], r"--timesteps: expected an integer >= 1, got 'many'"),
     "reproduce budget override": (["reproduce", "--rows", "reinforce", "--seeds", "0", "-p", "n_timesteps=5"],
                                   r"override n_timesteps=5 is not taken by reproduce: every run trains --timesteps"),
-    "unknown policy": (["-p", "policy=Foo"], r"policy='Foo' is invalid: Reinforce accepts MlpPolicy"),
+    "unknown policy": (["-p", "policy=Foo"], r"policy=.Foo. is invalid: Reinforce accepts CnnPolicy, MlpPolicy, MultiInput"),
     # What SB3 (or VecNormalize, or the schedule) has no meaning for, named before anything is built
     "negative eval freq": (["--eval-freq", "-5"], r"--eval-freq: expected an integer >= 0, got -5"),
     "infinite budget": (["-p", "n_timesteps=inf"], r"n_timesteps=inf is invalid: expected a whole number of timesteps >= 1"),

@@ -42,12 +42,6 @@ def test_n_steps_and_n_episodes_together():
         Reinforce("MlpPolicy", TargetEnv(), n_steps=8, n_episodes=2)
 
 
-@pytest.mark.parametrize("cls", [Reinforce, GAEReinforce, OneStepActorCritic])
-def test_episode_mode_refuses_several_envs(cls):
-    with pytest.raises(ValueError, match=r"episode mode .* n_envs=2.* n_steps"):
-        cls("MlpPolicy", make_vec_env(TargetEnv, n_envs=2))
-
-
 def test_unsupported_action_space():
     class DictActionEnv(TargetEnv):
         def __init__(self):

@@ -1,6 +1,6 @@
-"""Rollout buffer for the policy-gradient family: a fixed number of steps per env, or complete episodes."""
+"""Rollout buffers for the policy-gradient family: a fixed number of steps per env, or complete episodes."""
 
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 import torch as th
@@ -14,7 +14,7 @@ CRITIC_TARGETS: tuple[str, ...] = ("lambda_return", "monte_carlo")
 class PGRolloutBufferSamples(NamedTuple):
     """A whole rollout as one batch: observations, actions, values at collection, advantages, critic targets, step indices."""
 
-    observations: th.Tensor
+    observations: th.Tensor | dict[str, th.Tensor]
     actions: th.Tensor
     old_values: th.Tensor
     advantages: th.Tensor
@@ -84,7 +84,7 @@ class PGRolloutBuffer(BaseBuffer):
 
     def _allocate(self, capacity: int) -> None:
         shape = (capacity, self.n_envs)
-        self.observations = np.zeros((*shape, *self.obs_shape), dtype=self.observation_space.dtype)
+        self._allocate_observations(shape)
         self.actions = np.zeros((*shape, self.action_dim), dtype=self.action_space.dtype)
         self.rewards = np.zeros(shape, dtype=np.float32)
         self.episode_starts = np.zeros(shape, dtype=np.float32)
@@ -94,13 +94,20 @@ class PGRolloutBuffer(BaseBuffer):
         self.returns = np.zeros(shape, dtype=np.float32)
         self.buffer_size = capacity
 
+    def _allocate_observations(self, shape: tuple[int, int]) -> None:
+        self.observations = np.zeros((*shape, *self.obs_shape), dtype=self.observation_space.dtype)
+
     def _grow(self) -> None:
         # reset() only rewinds pos: the arrays are overwritten step by step, never zeroed again
         old = {name: getattr(self, name) for name in ("observations", "actions", "rewards", "episode_starts", "values")}
         old["episode_steps"] = self.episode_steps
         self._allocate(2 * self.buffer_size)
         for name, array in old.items():
-            getattr(self, name)[: len(array)] = array
+            if isinstance(array, dict):
+                for key, part in array.items():
+                    getattr(self, name)[key][: len(part)] = part
+            else:
+                getattr(self, name)[: len(array)] = array
 
     def add(  # type: ignore[override]
         self,
@@ -132,6 +139,38 @@ class PGRolloutBuffer(BaseBuffer):
         self.episode_steps[self.pos] = episode_step
         self.pos += 1
         self.full = self.pos == self.buffer_size
+
+    def add_episode(
+        self, obs: np.ndarray | dict[str, np.ndarray], actions: np.ndarray, rewards: np.ndarray, episode_steps: np.ndarray
+    ) -> None:
+        """
+        Add one complete episode, or its remaining steps, as a block (a buffer of one env column: episode mode with
+        several envs, where each env's episode is gathered on its own and enters the buffer once it is complete).
+
+        :param obs: the episode's observations, ``(length, *obs_shape)`` (a dict of such arrays for a Dict space)
+        :param actions: its actions, ``(length, action_dim)``
+        :param rewards: its rewards, ``(length,)``
+        :param episode_steps: the index of each step in its episode
+        """
+        if self.n_envs != 1:
+            raise RuntimeError(f"add_episode fills a buffer of one env column, this one has n_envs={self.n_envs}")
+        length = len(rewards)
+        while self.pos + length > self.buffer_size:
+            if not self.growable:
+                raise RuntimeError(f"{type(self).__name__} is full ({self.buffer_size} steps per env)")
+            self._grow()
+        block = slice(self.pos, self.pos + length)
+        self._store_obs_block(block, obs, length)
+        self.actions[block, 0] = actions.reshape(length, self.action_dim)
+        self.rewards[block, 0] = rewards
+        self.episode_starts[block, 0] = 0.0
+        self.episode_starts[self.pos, 0] = 1.0
+        self.episode_steps[block, 0] = episode_steps
+        self.pos += length
+        self.full = self.pos == self.buffer_size
+
+    def _store_obs_block(self, block: slice, obs: Any, length: int) -> None:
+        self.observations[block, 0] = np.asarray(obs).reshape(length, *self.obs_shape)
 
     def observations_batch(self) -> np.ndarray:
         """The observations of the rollout so far as one batch, step-major (row ``step * n_envs + env``)."""
@@ -198,12 +237,8 @@ class PGRolloutBuffer(BaseBuffer):
         def flat(array: np.ndarray) -> th.Tensor:
             return th.as_tensor(array[: self.pos].reshape(n, *array.shape[2:]), device=self.device)
 
-        observations = flat(self.observations)
-        if isinstance(self.observation_space, spaces.Box):
-            # What the policy's preprocessing does to a Box observation, done once for the update's many passes
-            observations = observations.float()
         return PGRolloutBufferSamples(
-            observations=observations,
+            observations=self._observations_tensor(),
             actions=flat(self.actions.astype(np.float32, copy=False)),
             old_values=flat(self.values),
             advantages=flat(self.advantages),
@@ -211,5 +246,107 @@ class PGRolloutBuffer(BaseBuffer):
             episode_steps=flat(self.episode_steps),
         )
 
+    def _observations_tensor(self) -> th.Tensor:
+        return _as_float_if_box(th.as_tensor(self.observations_batch(), device=self.device), self.observation_space)
+
     def _get_samples(self, batch_inds: np.ndarray, env=None):  # type: ignore[no-untyped-def]
         raise NotImplementedError("PGRolloutBuffer is read whole with get()")
+
+
+def _as_float_if_box(observations: th.Tensor, space: spaces.Space) -> th.Tensor:
+    """What the policy's preprocessing does first to a Box observation (images are divided by 255 afterwards there),
+    done once for the update's many passes; the other spaces are one-hot encoded or cast by the preprocessing."""
+    return observations.float() if isinstance(space, spaces.Box) else observations
+
+
+class PGDictRolloutBuffer(PGRolloutBuffer):
+    """
+    :class:`PGRolloutBuffer` for Dict observations (SB3's ``DictRolloutBuffer`` to its ``RolloutBuffer``): the
+    observations are a dict of arrays, one per key of the space; everything else is the same.
+
+    :param buffer_size: Steps per env (fixed-steps mode), or the initial storage (``growable=True``)
+    :param observation_space: Observation space (a ``spaces.Dict``)
+    :param action_space: Action space
+    :param device: PyTorch device
+    :param gamma: Discount factor
+    :param gae_lambda: Factor for trade-off of bias vs variance for Generalized Advantage Estimator.
+        Equivalent to classic advantage when set to 1.
+    :param n_envs: Number of parallel environments
+    :param critic_target: ``"lambda_return"`` or ``"monte_carlo"``, the critic's regression target
+    :param growable: Whether the storage grows when full (episode mode)
+    """
+
+    observation_space: spaces.Dict
+    obs_shape: dict[str, tuple[int, ...]]  # type: ignore[assignment]
+    observations: dict[str, np.ndarray]  # type: ignore[assignment]
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        gamma: float = 0.99,
+        gae_lambda: float = 1.0,
+        n_envs: int = 1,
+        critic_target: CriticTarget = "lambda_return",
+        growable: bool = False,
+    ):
+        if not isinstance(observation_space, spaces.Dict):
+            raise ValueError(
+                f"observation space {observation_space} is invalid for PGDictRolloutBuffer: expected a spaces.Dict "
+                "(PGRolloutBuffer stores the others)"
+            )
+        super().__init__(
+            buffer_size, observation_space, action_space, device, gamma, gae_lambda, n_envs, critic_target, growable
+        )
+
+    def _allocate_observations(self, shape: tuple[int, int]) -> None:
+        self.observations = {
+            key: np.zeros((*shape, *obs_shape), dtype=self.observation_space.spaces[key].dtype)
+            for key, obs_shape in self.obs_shape.items()
+        }
+
+    def add(  # type: ignore[override]
+        self,
+        obs: dict[str, np.ndarray],  # type: ignore[override]
+        action: np.ndarray,
+        reward: np.ndarray,
+        episode_start: np.ndarray,
+        episode_step: np.ndarray,
+    ) -> None:
+        """
+        :param obs: Observation, a dict of arrays with a batch dimension of ``n_envs``
+        :param action: Action
+        :param reward: Reward (``gamma * V(terminal_obs)`` is added on time-limit truncation, by the algorithm)
+        :param episode_start: Start of episode signal.
+        :param episode_step: index of the step in its episode (0 at the first step)
+        """
+        if self.pos == self.buffer_size:
+            if not self.growable:
+                raise RuntimeError(f"PGDictRolloutBuffer is full ({self.buffer_size} steps per env)")
+            self._grow()
+        for key, array in self.observations.items():
+            # Reshape needed when using multiple envs with discrete observations (SB3's DictRolloutBuffer)
+            array[self.pos] = np.asarray(obs[key]).reshape((self.n_envs, *self.obs_shape[key]))
+        self.actions[self.pos] = action.reshape((self.n_envs, self.action_dim))
+        self.rewards[self.pos] = reward
+        self.episode_starts[self.pos] = episode_start
+        self.episode_steps[self.pos] = episode_step
+        self.pos += 1
+        self.full = self.pos == self.buffer_size
+
+    def _store_obs_block(self, block: slice, obs: Any, length: int) -> None:
+        for key, array in self.observations.items():
+            array[block, 0] = np.asarray(obs[key]).reshape(length, *self.obs_shape[key])
+
+    def observations_batch(self) -> dict[str, np.ndarray]:  # type: ignore[override]
+        """The observations of the rollout so far as one batch of each key, step-major (row ``step * n_envs + env``)."""
+        n = self.pos * self.n_envs
+        return {key: array[: self.pos].reshape(n, *self.obs_shape[key]) for key, array in self.observations.items()}
+
+    def _observations_tensor(self) -> dict[str, th.Tensor]:  # type: ignore[override]
+        return {
+            key: _as_float_if_box(th.as_tensor(array, device=self.device), self.observation_space.spaces[key])
+            for key, array in self.observations_batch().items()
+        }

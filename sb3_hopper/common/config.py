@@ -261,7 +261,10 @@ def _class_specs(value: Any, key: str, trusted: Sequence[str] = ()) -> list[tupl
 
 
 def constructor_parameters(cls: type) -> dict[str, inspect.Parameter]:
-    """The keyword arguments ``cls`` accepts, following ``**kwargs`` up the class hierarchy."""
+    """
+    The keyword arguments ``cls`` accepts, following ``**kwargs`` up the class hierarchy, except where a class's
+    ``**kwargs`` only refuses arguments (its ``refused_arguments``: sb3-hopper's on-policy classes).
+    """
     parameters: dict[str, inspect.Parameter] = {}
     for klass in cls.__mro__:
         if "__init__" not in vars(klass):
@@ -271,7 +274,8 @@ def constructor_parameters(cls: type) -> dict[str, inspect.Parameter]:
             variadic = parameter.kind in (inspect.Parameter.VAR_KEYWORD, inspect.Parameter.VAR_POSITIONAL)
             if name not in ("self", "policy", "env") and not variadic:
                 parameters.setdefault(name, parameter)
-        if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in signature.parameters.values()):
+        refuses = "refused_arguments" in vars(klass) or hasattr(klass, "refuse_arguments")
+        if refuses or not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in signature.parameters.values()):
             break
     return parameters
 

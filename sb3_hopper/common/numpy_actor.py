@@ -30,13 +30,22 @@ def overridden(obj: object, base: type, names: Iterable[str]) -> list[str]:
     return [name for name in names if getattr(type(obj), name, None) is not getattr(base, name, None)]
 
 
+def observations_as_features(policy: "PGActorCriticPolicy") -> bool:
+    """
+    Whether SB3's preprocessing of the policy's observations is a cast to float32 (a Box that is not an image to be
+    divided by 255), as the NumPy paths compute it: Discrete and MultiDiscrete observations are one-hot encoded,
+    MultiBinary and Dict ones need more than a cast, so those take torch's path.
+    """
+    return isinstance(policy.observation_space, spaces.Box) and not (
+        policy.normalize_images and is_image_space(policy.observation_space)
+    )
+
+
 def _stock_features(policy: "PGActorCriticPolicy") -> bool:
     """Whether the actor's features are the flattened observation cast to float32, as NumPy computes them."""
     extractor = policy.pi_features_extractor
     return (
-        isinstance(policy.observation_space, spaces.Box)
-        # preprocess_obs divides images by 255: not done here
-        and not (policy.normalize_images and is_image_space(policy.observation_space))
+        observations_as_features(policy)
         and isinstance(extractor, FlattenExtractor)
         and not overridden(extractor, FlattenExtractor, ("forward",))
         and type(extractor.flatten) is nn.Flatten

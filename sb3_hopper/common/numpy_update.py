@@ -33,7 +33,7 @@ from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 from torch import nn
 
-from sb3_hopper.common.numpy_actor import overridden
+from sb3_hopper.common.numpy_actor import observations_as_features, overridden
 
 if TYPE_CHECKING:
     from sb3_hopper.common.policies import PGActorCriticPolicy
@@ -259,6 +259,9 @@ class NumpyActorCriticUpdate:
 
         if not (
             policy.stock_actor()
+            # A Box observation, not an image: its features are the observation cast to float32. The other spaces
+            # SB3 preprocesses (one-hot Discrete and MultiDiscrete, MultiBinary, images / 255, Dict) take torch's path
+            and observations_as_features(policy)
             and not overridden(policy, PGActorCriticPolicy, (*CRITIC_METHODS, "evaluate_actions", "_split_features"))
             and type(policy.action_dist) is DiagGaussianDistribution
             and policy.device.type == "cpu"

@@ -9,26 +9,61 @@ from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, PyTorchObs, Schedule
 from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor, update_learning_rate
 from stable_baselines3.common.vec_env import VecEnv
 from torch.nn import functional as F
 
-from sb3_hopper.common.buffers import CRITIC_TARGETS, CriticTarget, PGRolloutBuffer
+from sb3_hopper.common.buffers import CRITIC_TARGETS, CriticTarget, PGDictRolloutBuffer, PGRolloutBuffer
 from sb3_hopper.common.checks import check_count, check_range, check_schedule, shown
 from sb3_hopper.common.numpy_actor import overridden
 from sb3_hopper.common.numpy_update import NumpyActorCriticUpdate
-from sb3_hopper.common.policies import PGActorCriticPolicy
+from sb3_hopper.common.policies import PGActorCriticCnnPolicy, PGActorCriticPolicy, PGMultiInputActorCriticPolicy
 
 SelfPolicyGradientAlgorithm = TypeVar("SelfPolicyGradientAlgorithm", bound="PolicyGradientAlgorithm")
 
 SUPPORTED_ACTION_SPACES = (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 # Initial storage of the episode-mode buffer (steps); it doubles when an episode is longer
 EPISODE_BUFFER_INITIAL_SIZE = 1024
+# SB3's A2C with its defaults (n_steps=5, learn's log_interval=100) writes a logger table every 500 env.step calls:
+# learn()'s default log_interval in fixed-steps mode gives about as many
+A2C_STEPS_PER_TABLE = 500
+# learn()'s default log_interval in episode mode (an update a rollout of complete episodes)
+EPISODE_LOG_INTERVAL = 10
+# The keys of the buffer's constructor that the algorithm passes itself
+_BUFFER_ARGUMENTS = ("buffer_size", "observation_space", "action_space", "device", "gamma", "gae_lambda", "n_envs",
+                     "critic_target", "growable")  # fmt: skip
 
 
 class NonFiniteLossError(FloatingPointError):
     """A loss became NaN or infinite: training stopped before the parameters were updated with it."""
+
+
+class _Episode:
+    """One env's episode in flight (episode mode with several envs): its steps so far, appended at each step."""
+
+    __slots__ = ("actions", "episode_steps", "observations", "rewards", "values")
+
+    def __init__(self) -> None:
+        self.observations: list[Any] = []
+        self.actions: list[np.ndarray] = []
+        self.rewards: list[float] = []
+        self.episode_steps: list[int] = []
+        self.values: list[th.Tensor] = []
+
+
+def _obs_batch(obs: Any, n: int, obs_shape: Any) -> Any:
+    """Observations as a batch of ``n`` (a dict of batches for a Dict space)."""
+    if isinstance(obs_shape, dict):
+        return {key: np.asarray(obs[key]).reshape(n, *shape) for key, shape in obs_shape.items()}
+    return np.asarray(obs).reshape(n, *obs_shape)
+
+
+def _concatenate(batches: list[Any]) -> Any:
+    """Batches of observations one after another (key by key for a Dict space)."""
+    if isinstance(batches[0], dict):
+        return {key: np.concatenate([batch[key] for batch in batches]) for key in batches[0]}
+    return np.concatenate(batches)
 
 
 def _listens(callback: BaseCallback) -> bool:
@@ -44,9 +79,14 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
     separate actor and critic optimizers, the critic's own fitting loop, GAE(lambda) advantages
     (lambda=1: Monte-Carlo, lambda=0: TD(0)) and two rollout units.
 
-    Rollout unit: ``n_episodes`` complete episodes per update (one env only: a VecEnv resets its
-    envs on its own, so several envs cannot all stop at an episode's end), or ``n_steps`` steps per
-    env with bootstrapping at the cut, as SB3's A2C. Give at most one; with neither, one episode.
+    Rollout unit: ``n_episodes`` complete episodes per update, or ``n_steps`` steps per env with
+    bootstrapping at the cut, as SB3's A2C. Give at most one; with neither, one episode.
+    With several envs in episode mode, each env's episode is gathered on its own and enters an update
+    whole, once it has ended: a rollout ends at the env step where its ``n_episodes``-th episode ends
+    (every episode that ends at that step comes in, so an update may hold a few more), and the episodes
+    still running then go on into the next rollout, their steps so far kept. Every update is thus
+    made of complete episodes and their Monte-Carlo returns, as with one env; the steps that an
+    unfinished episode took before an update were sampled by the policy before it.
 
     Time limits: a time-limit truncation is not a termination. With ``handle_timeout_termination=True``
     (the default, as SB3's ``collect_rollouts``) the reward of the truncated step gets
@@ -76,6 +116,9 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
     :param discounted_policy_gradient: Whether to multiply the policy-gradient term of step ``t`` by
         ``gamma ** t`` (Sutton & Barto's pseudocode; most implementations drop it)
     :param handle_timeout_termination: Whether to bootstrap with ``V(terminal_obs)`` on time-limit truncation
+    :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
+        (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
+    :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
     :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
         the reported success rate, mean episode length, and mean reward over
     :param tensorboard_log: the log location for tensorboard (if None, no logging)
@@ -88,7 +131,28 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": PGActorCriticPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": PGActorCriticPolicy,
+        "CnnPolicy": PGActorCriticCnnPolicy,
+        "MultiInputPolicy": PGMultiInputActorCriticPolicy,
+    }
+    # SB3's on-policy arguments (A2C's, PPO's) that these algorithms do not take, each with the reason; an argument
+    # of this table is refused with its reason, where Python would say only "unexpected keyword argument".
+    # use_sde and sde_sample_freq are taken with the values that turn gSDE off (False, -1)
+    refused_arguments: ClassVar[dict[str, str]] = {
+        "use_sde": "there is no gSDE: the Gaussian's std is a head of its own (policy_kwargs' state_dependent_std); "
+        "accepted value is False",
+        "sde_sample_freq": "there is no gSDE (use_sde is False); accepted value is -1",
+        "vf_coef": "the critic has its own optimizer and loss: critic_learning_rate and n_critic_updates set its steps",
+        "use_rms_prop": "the actor and the critic each have an optimizer of policy_kwargs' optimizer_class (Adam)",
+        "rms_prop_eps": "the optimizers take policy_kwargs' optimizer_kwargs (Adam's eps=1e-5 by default)",
+        "clip_range": "there is no clipped objective (PPO's): the actor takes one full-batch step an update",
+        "clip_range_vf": "there is no clipped value loss (PPO's): the critic takes n_critic_updates full-batch steps",
+        "n_epochs": "the actor takes one full-batch step an update and the critic n_critic_updates (PPO's epochs)",
+        "batch_size": "every update is one full batch of the rollout (PPO's minibatches)",
+        "target_kl": "there are no epochs to stop early (PPO's target_kl)",
+    }
+    _NO_OP_VALUES: ClassVar[dict[str, Any]] = {"use_sde": False, "sde_sample_freq": -1}
     policy: PGActorCriticPolicy
     rollout_buffer: PGRolloutBuffer  # type: ignore[assignment]
 
@@ -109,6 +173,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         normalize_advantage: bool,
         discounted_policy_gradient: bool,
         handle_timeout_termination: bool,
+        rollout_buffer_class: type[PGRolloutBuffer] | None = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -136,6 +202,22 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             raise ValueError(f"ent_coef={shown(ent_coef)} is invalid: expected a finite number")
         if max_grad_norm is not None and not (isinstance(max_grad_norm, (int, float)) and max_grad_norm > 0):
             raise ValueError(f"max_grad_norm={shown(max_grad_norm)} is invalid: expected a positive number or None")
+        if rollout_buffer_class is not None and not (
+            isinstance(rollout_buffer_class, type) and issubclass(rollout_buffer_class, PGRolloutBuffer)
+        ):
+            raise ValueError(
+                f"rollout_buffer_class={shown(rollout_buffer_class)} is invalid: {type(self).__name__} reads whole rollouts "
+                "of complete episodes with each step's index (SB3's RolloutBuffer has neither); accepted are None (the "
+                "algorithm chooses, as SB3's) or a subclass of sb3_hopper.common.buffers.PGRolloutBuffer"
+            )
+        if rollout_buffer_kwargs is not None and not isinstance(rollout_buffer_kwargs, dict):
+            raise ValueError(f"rollout_buffer_kwargs={shown(rollout_buffer_kwargs)} is invalid: expected a dict or None")
+        taken = sorted(set(rollout_buffer_kwargs or {}) & set(_BUFFER_ARGUMENTS))
+        if taken:
+            raise ValueError(
+                f"rollout_buffer_kwargs has {', '.join(taken)}: {type(self).__name__} passes these to the buffer itself "
+                "(set the algorithm's own arguments instead)"
+            )
 
         super().__init__(
             policy,
@@ -151,6 +233,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             sde_sample_freq=-1,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
+            rollout_buffer_class=rollout_buffer_class,  # type: ignore[arg-type]
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
             policy_kwargs=policy_kwargs,
             verbose=verbose,
             device=device,
@@ -175,11 +259,23 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         # (NumpyActorCriticUpdate.build); False: always torch's
         self.numpy_update = True
         self._numpy_engine: NumpyActorCriticUpdate | bool | None = None
+        # Episode mode with several envs: each env's episode in flight
+        self._pending: list[_Episode] = []
 
         if not issubclass(self.policy_class, PGActorCriticPolicy):
             raise ValueError(
                 f"policy={self.policy_class.__name__} is not supported: {type(self).__name__} needs "
                 f"PGActorCriticPolicy or a subclass ('MlpPolicy')"
+            )
+        if (
+            self.env is not None
+            and self.rollout_buffer_class is not None
+            and isinstance(self.observation_space, spaces.Dict) != issubclass(self.rollout_buffer_class, PGDictRolloutBuffer)
+        ):
+            raise ValueError(
+                f"rollout_buffer_class={self.rollout_buffer_class.__name__} is invalid for the observation space "
+                f"{self.observation_space}: accepted are PGDictRolloutBuffer or a subclass for a Dict space, "
+                "another PGRolloutBuffer for the others, or None (the algorithm chooses)"
             )
         if self.env is not None and not isinstance(self.action_space, SUPPORTED_ACTION_SPACES):
             raise ValueError(
@@ -190,27 +286,43 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         if _init_setup_model:
             self._setup_model()
 
+    @classmethod
+    def refuse_arguments(cls, kwargs: dict[str, Any]) -> None:
+        """
+        Refuse SB3's on-policy arguments that this class does not take (``refused_arguments``), each with the reason;
+        ``use_sde=False`` and ``sde_sample_freq=-1`` are taken (they mean no gSDE).
+
+        :param kwargs: the constructor's other keyword arguments
+        """
+        for name, value in kwargs.items():
+            if name in cls._NO_OP_VALUES and value == cls._NO_OP_VALUES[name] and type(value) is type(cls._NO_OP_VALUES[name]):
+                continue
+            if name in cls.refused_arguments:
+                raise ValueError(f"{name}={shown(value)} is not taken by {cls.__name__}: {cls.refused_arguments[name]}")
+            raise TypeError(f"{cls.__name__}.__init__() got an unexpected keyword argument {name!r}")
+
     def _setup_model(self) -> None:
-        if self.n_episodes is not None and self.n_envs != 1:
-            raise ValueError(
-                f"episode mode (n_episodes={self.n_episodes}) needs a single environment, got n_envs={self.n_envs}: "
-                "use n_steps=... for several environments"
-            )
         self._setup_lr_schedule()
         self.critic_lr_schedule = FloatSchedule(self.critic_learning_rate)
         self._numpy_engine = None
         self.set_random_seed(self.seed)
 
-        self.rollout_buffer = PGRolloutBuffer(
+        # As SB3's _setup_model: the Dict buffer for Dict observations unless a class is given
+        buffer_class: type[PGRolloutBuffer] | None = self.rollout_buffer_class  # type: ignore[assignment]
+        if buffer_class is None:
+            buffer_class = PGDictRolloutBuffer if isinstance(self.observation_space, spaces.Dict) else PGRolloutBuffer
+        self.rollout_buffer = buffer_class(
             self.n_steps if self.n_steps is not None else EPISODE_BUFFER_INITIAL_SIZE,
             self.observation_space,
             self.action_space,
             device=self.device,
             gamma=self.gamma,
             gae_lambda=self.gae_lambda,
-            n_envs=self.n_envs,
+            # Episode mode with several envs: the envs' complete episodes one after another, in one column
+            n_envs=self.n_envs if self.n_steps is not None else 1,
             critic_target=self.critic_target,
             growable=self.n_steps is None,
+            **self.rollout_buffer_kwargs,
         )
         self.policy = self.policy_class(  # type: ignore[assignment]
             self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
@@ -235,6 +347,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         )
         if env_reset or self._episode_steps is None or len(self._episode_steps) != self.n_envs:
             self._episode_steps = np.zeros(self.n_envs, dtype=np.int64)
+            self._pending = [_Episode() for _ in range(self.n_envs)]
         return total_timesteps, callback
 
     def _timeouts(self, dones: np.ndarray, infos: list[dict[str, Any]]) -> list[tuple[int, np.ndarray]]:
@@ -249,12 +362,13 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self,
         rollout_buffer: PGRolloutBuffer,
         timeouts: list[tuple[int, int, np.ndarray]],
-        last_obs: np.ndarray,
+        last_obs: np.ndarray | dict[str, np.ndarray] | None,
         step_values: list[th.Tensor] | None = None,
     ) -> th.Tensor:
         """
         One critic pass over the whole rollout: the value of every step (into the buffer), ``gamma * V(terminal_obs)``
-        added to the reward of every truncated step, and the values of ``last_obs`` (returned, for the cut).
+        added to the reward of every truncated step, and the values of ``last_obs`` (returned, for the cut; zeros
+        where ``last_obs`` is None: a rollout of complete episodes has no cut).
 
         The critic does not change during a rollout, so these are the values a per-step pass would give
         (to float rounding: one batched matrix product instead of one per step). ``step_values`` are the
@@ -262,28 +376,35 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         and the pass covers the truncated and last observations only (as SB3's ``collect_rollouts``).
         """
         obs_shape = rollout_buffer.obs_shape
+        n_envs = rollout_buffer.n_envs
         batches = [rollout_buffer.observations_batch()] if step_values is None else []
-        batches += [np.asarray(obs).reshape(1, *obs_shape) for _, _, obs in timeouts]
-        batches.append(np.asarray(last_obs).reshape(self.n_envs, *obs_shape))
+        batches += [_obs_batch(obs, 1, obs_shape) for _, _, obs in timeouts]
+        if last_obs is not None:
+            batches.append(_obs_batch(last_obs, n_envs, obs_shape))
         engine = self.numpy_engine() if step_values is None else None
-        if engine is not None:  # the observations cast to float32, as the policy's preprocessing casts a Box's
+        if not batches:
+            values_np = np.zeros(0, dtype=np.float32)
+            values = th.from_numpy(values_np)
+        elif engine is not None:  # the observations cast to float32, as the policy's preprocessing casts a Box's
             batch = np.concatenate(batches).reshape(-1, engine.obs_dim).astype(np.float32, copy=False)
             # The rollout's rows are kept for the update's first critic step: V(s) and V(s') in one pass
-            values_np = engine.values(batch, keep=rollout_buffer.pos * self.n_envs)
+            values_np = engine.values(batch, keep=rollout_buffer.pos * n_envs)
             values = th.from_numpy(values_np)
         else:
             with th.no_grad():
-                values = self.policy.predict_values(obs_as_tensor(np.concatenate(batches), self.device)).flatten()  # type: ignore[arg-type]
+                values = self.policy.predict_values(obs_as_tensor(_concatenate(batches), self.device)).flatten()  # type: ignore[arg-type]
             values_np = values.cpu().numpy()
         if step_values is None:
-            n_steps = rollout_buffer.pos * self.n_envs
+            n_steps = rollout_buffer.pos * n_envs
             rollout_buffer.set_values(values_np[:n_steps])
         else:
             n_steps = 0
             rollout_buffer.set_values(th.cat([value.flatten() for value in step_values]).cpu().numpy())
         for offset, (step, idx, _) in enumerate(timeouts):
             rollout_buffer.rewards[step, idx] += self.gamma * values_np[n_steps + offset]
-        return values[-self.n_envs :]
+        if last_obs is None:
+            return th.zeros(n_envs)
+        return values[-n_envs:]
 
     def collect_rollouts(
         self,
@@ -318,6 +439,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             self.policy.set_training_mode(False)
         rollout_buffer.reset()
         callback.on_rollout_start()
+        if self.n_episodes is not None and self.n_envs > 1:
+            return self._collect_episodes(env, callback, rollout_buffer)
 
         box = isinstance(self.action_space, spaces.Box)
         low, high = (self.action_space.low, self.action_space.high) if box else (None, None)  # type: ignore[attr-defined]
@@ -378,6 +501,89 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         callback.on_rollout_end()
         return True
 
+    def _collect_episodes(self, env: VecEnv, callback: BaseCallback, rollout_buffer: PGRolloutBuffer) -> bool:
+        """
+        Episode mode with several envs: step them all until ``n_episodes`` episodes have ended, each env's steps
+        gathered on its own and written to the buffer (one column) once its episode has ended, whole; the episodes
+        still running go on into the next rollout. Same per-step work as :meth:`collect_rollouts` otherwise.
+        """
+        assert self._last_obs is not None and self._episode_steps is not None
+        box = isinstance(self.action_space, spaces.Box)
+        low, high = (self.action_space.low, self.action_space.high) if box else (None, None)  # type: ignore[attr-defined]
+        reshape_discrete = isinstance(self.action_space, spaces.Discrete)
+        dict_obs = isinstance(self.observation_space, spaces.Dict)
+        listens = _listens(callback)
+        through_forward = self.policy.rollout_through_forward
+        timeouts: list[tuple[int, int, np.ndarray]] = []  # (buffer row, 0, terminal observation) of truncated episodes
+        # The values forward gave at each step of the episodes written, in the buffer's order (through forward only)
+        step_values: list[th.Tensor] | None = [] if through_forward else None
+        pending = self._pending
+        n_episodes = 0
+        while n_episodes < self.n_episodes:  # type: ignore[operator]
+            obs: Any = self._last_obs
+            values = None
+            if not through_forward:
+                actions = self.policy.rollout_actions(obs)  # type: ignore[arg-type]
+            else:
+                with th.no_grad():
+                    actions_tensor, values, _ = self.policy(obs_as_tensor(obs, self.device))  # type: ignore[arg-type]
+                actions = actions_tensor.cpu().numpy()
+            clipped_actions = actions if low is None else np.minimum(np.maximum(actions, low), high)  # type: ignore[arg-type]
+            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            self.num_timesteps += env.num_envs
+
+            if listens:
+                callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+
+            for idx, episode in enumerate(pending):
+                episode.observations.append({key: part[idx] for key, part in obs.items()} if dict_obs else obs[idx])  # type: ignore[union-attr]
+                episode.actions.append(actions[idx])
+                episode.rewards.append(rewards[idx])
+                episode.episode_steps.append(int(self._episode_steps[idx]))
+                if values is not None:
+                    episode.values.append(values[idx])
+            if dones.any():
+                done_envs = np.flatnonzero(dones)
+                self._update_info_buffer([infos[idx] for idx in done_envs], dones[done_envs])
+                n_episodes += len(done_envs)
+                truncated = dict(self._timeouts(dones, infos)) if self.handle_timeout_termination else {}
+                for done in map(int, done_envs):
+                    episode = pending[done]
+                    observations = (
+                        {key: np.stack([step[key] for step in episode.observations]) for key in obs}  # type: ignore[union-attr]
+                        if dict_obs
+                        else np.stack(episode.observations)
+                    )
+                    episode_actions = np.stack(episode.actions)
+                    if reshape_discrete:
+                        episode_actions = episode_actions.reshape(-1, 1)
+                    rollout_buffer.add_episode(
+                        observations,
+                        episode_actions,
+                        np.asarray(episode.rewards, dtype=np.float32),
+                        np.asarray(episode.episode_steps, dtype=np.int64),
+                    )
+                    if done in truncated:
+                        timeouts.append((rollout_buffer.pos - 1, 0, truncated[done]))
+                    if step_values is not None:
+                        step_values += episode.values
+                    pending[done] = _Episode()
+            self._episode_steps += 1
+            self._episode_steps[dones] = 0
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+        # The buffer's last step ended its episode: no cut to bootstrap
+        last_values = self._rollout_values(rollout_buffer, timeouts, None, step_values)
+        dones = np.ones(1, dtype=bool)
+        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
     def numpy_engine(self) -> NumpyActorCriticUpdate | None:
         """
         The NumPy update of one-step rollouts (``n_steps=1``), or None where ``train`` takes torch's path.
@@ -415,7 +621,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         optimizer.step()
         return grad_norm
 
-    def fit_critic(self, observations: th.Tensor, returns: th.Tensor) -> list[th.Tensor]:
+    def fit_critic(self, observations: PyTorchObs, returns: th.Tensor) -> list[th.Tensor]:
         """
         The critic's part of an update: ``n_critic_updates`` full-batch gradient steps of its MSE on ``returns``.
 
@@ -496,7 +702,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
     def _train_numpy(self, engine: NumpyActorCriticUpdate) -> None:
         """``train`` on the rollout buffer's arrays through the NumPy update: the same losses, steps and logger keys."""
         buffer = self.rollout_buffer
-        n = buffer.pos * self.n_envs
+        n = buffer.pos * buffer.n_envs
         observations = buffer.observations[: buffer.pos].reshape(n, -1).astype(np.float32, copy=False)
         actions = buffer.actions[: buffer.pos].reshape(n, -1).astype(np.float32, copy=False)
         advantages = buffer.advantages[: buffer.pos].reshape(n)
@@ -550,7 +756,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self: SelfPolicyGradientAlgorithm,
         total_timesteps: int,
         callback: MaybeCallback = None,
-        log_interval: int = 10,
+        log_interval: int | None = None,
         tb_log_name: str = "",
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
@@ -560,12 +766,16 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
 
         :param total_timesteps: The total number of samples (env steps) to train on
         :param callback: callback(s) called at every step with state of the algorithm.
-        :param log_interval: The number of updates before logging (an update per episode, or per step online).
+        :param log_interval: The number of updates before logging (an update a rollout). Default: about as many
+            logger tables per env step as SB3's A2C with its defaults writes (one per ``A2C_STEPS_PER_TABLE`` steps:
+            ``500 // n_steps`` updates, 500 online) in fixed-steps mode, ``EPISODE_LOG_INTERVAL`` in episode mode
         :param tb_log_name: the name of the run for TensorBoard logging (default: the class name)
         :param reset_num_timesteps: whether or not to reset the current timestep number (used in logging)
         :param progress_bar: Display a progress bar using tqdm and rich.
         :return: the trained model
         """
+        if log_interval is None:
+            log_interval = EPISODE_LOG_INTERVAL if self.n_steps is None else max(1, A2C_STEPS_PER_TABLE // self.n_steps)
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
@@ -576,7 +786,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_critic_grad_norm", "_numpy_engine"]
+        return [*super()._excluded_save_params(), "_critic_grad_norm", "_numpy_engine", "_pending"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.optimizer", "critic_optimizer"], []

@@ -7,8 +7,9 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution, Distribution
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, FlattenExtractor, NatureCNN
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from stable_baselines3.common.utils import obs_as_tensor
 from torch import nn
 
 from sb3_hopper.common.numpy_actor import NumpyGaussianActor, overridden
@@ -256,7 +257,7 @@ class PGActorCriticPolicy(ActorCriticPolicy):
             if isinstance(actor, NumpyGaussianActor):
                 return actor(obs)
         with th.no_grad():
-            actions = self.get_distribution(th.as_tensor(obs, device=self.device)).get_actions()
+            actions = self.get_distribution(obs_as_tensor(obs, self.device)).get_actions()
         return actions.reshape((-1, *self.action_space.shape)).cpu().numpy()  # type: ignore[misc]
 
     def evaluate_actions(self, obs: PyTorchObs, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:
@@ -283,3 +284,147 @@ class PGActorCriticPolicy(ActorCriticPolicy):
         """
         pi_features = super(ActorCriticPolicy, self).extract_features(obs, self.pi_features_extractor)
         return self._distribution_from_features(pi_features)
+
+
+class PGActorCriticCnnPolicy(PGActorCriticPolicy):
+    """
+    :class:`PGActorCriticPolicy` for image observations (SB3's ``ActorCriticCnnPolicy``): ``NatureCNN`` features.
+
+    The state-dependent std reads the actor's features (the CNN's output). The critic has an optimizer of its own,
+    so by default the actor and the critic each have their own CNN (``share_features_extractor=False``): a shared
+    one would be trained by the actor's loss only. ``share_features_extractor=True`` gives SB3's sharing.
+
+    :param observation_space: Observation space
+    :param action_space: Action space
+    :param lr_schedule: Learning rate schedule of the actor (could be constant)
+    :param net_arch: The specification of the policy and value networks.
+    :param activation_fn: Activation function
+    :param ortho_init: Whether to use or not orthogonal initialization
+    :param use_sde: Not supported, must be False
+    :param log_std_init: Initial value for the log standard deviation
+    :param state_dependent_std: Whether the log standard deviation is a linear function of the features
+    :param log_std_bounds: Bounds ``(low, high)`` the state-dependent log standard deviation is clamped to
+    :param squash_mean: Whether the Gaussian's mean is squashed into the action bounds
+    :param features_extractor_class: Features extractor to use.
+    :param features_extractor_kwargs: Keyword arguments
+        to pass to the features extractor.
+    :param share_features_extractor: If True, the features extractor is shared between the policy and value networks.
+    :param normalize_images: Whether to normalize images or not,
+         dividing by 255.0 (True by default)
+    :param optimizer_class: The optimizer to use,
+        ``th.optim.Adam`` by default
+    :param optimizer_kwargs: Additional keyword arguments,
+        excluding the learning rate, to pass to the optimizer
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        ortho_init: bool = True,
+        use_sde: bool = False,
+        log_std_init: float = 0.0,
+        state_dependent_std: bool = True,
+        log_std_bounds: tuple[float, float] = (-5.0, 2.0),
+        squash_mean: bool = False,
+        features_extractor_class: type[BaseFeaturesExtractor] = NatureCNN,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        share_features_extractor: bool = False,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ):
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch,
+            activation_fn,
+            ortho_init,
+            use_sde,
+            log_std_init,
+            state_dependent_std,
+            log_std_bounds,
+            squash_mean,
+            features_extractor_class,
+            features_extractor_kwargs,
+            share_features_extractor,
+            normalize_images,
+            optimizer_class,
+            optimizer_kwargs,
+        )
+
+
+class PGMultiInputActorCriticPolicy(PGActorCriticPolicy):
+    """
+    :class:`PGActorCriticPolicy` for Dict observations (SB3's ``MultiInputActorCriticPolicy``): ``CombinedExtractor``
+    features (a ``NatureCNN`` for each image key, the others flattened, all concatenated).
+
+    The state-dependent std reads the actor's features. As :class:`PGActorCriticCnnPolicy`, the actor and the
+    critic each have their own features extractor by default (``share_features_extractor=False``).
+
+    :param observation_space: Observation space (a ``spaces.Dict``)
+    :param action_space: Action space
+    :param lr_schedule: Learning rate schedule of the actor (could be constant)
+    :param net_arch: The specification of the policy and value networks.
+    :param activation_fn: Activation function
+    :param ortho_init: Whether to use or not orthogonal initialization
+    :param use_sde: Not supported, must be False
+    :param log_std_init: Initial value for the log standard deviation
+    :param state_dependent_std: Whether the log standard deviation is a linear function of the features
+    :param log_std_bounds: Bounds ``(low, high)`` the state-dependent log standard deviation is clamped to
+    :param squash_mean: Whether the Gaussian's mean is squashed into the action bounds
+    :param features_extractor_class: Features extractor to use.
+    :param features_extractor_kwargs: Keyword arguments
+        to pass to the features extractor.
+    :param share_features_extractor: If True, the features extractor is shared between the policy and value networks.
+    :param normalize_images: Whether to normalize images or not,
+         dividing by 255.0 (True by default)
+    :param optimizer_class: The optimizer to use,
+        ``th.optim.Adam`` by default
+    :param optimizer_kwargs: Additional keyword arguments,
+        excluding the learning rate, to pass to the optimizer
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        ortho_init: bool = True,
+        use_sde: bool = False,
+        log_std_init: float = 0.0,
+        state_dependent_std: bool = True,
+        log_std_bounds: tuple[float, float] = (-5.0, 2.0),
+        squash_mean: bool = False,
+        features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        share_features_extractor: bool = False,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ):
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch,
+            activation_fn,
+            ortho_init,
+            use_sde,
+            log_std_init,
+            state_dependent_std,
+            log_std_bounds,
+            squash_mean,
+            features_extractor_class,
+            features_extractor_kwargs,
+            share_features_extractor,
+            normalize_images,
+            optimizer_class,
+            optimizer_kwargs,
+        )

@@ -1,4 +1,4 @@
 from sb3_hopper.one_step_ac.one_step_ac import OneStepActorCritic
-from sb3_hopper.one_step_ac.policies import MlpPolicy
+from sb3_hopper.one_step_ac.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
-__all__ = ["MlpPolicy", "OneStepActorCritic"]
+__all__ = ["CnnPolicy", "MlpPolicy", "MultiInputPolicy", "OneStepActorCritic"]

@@ -4,10 +4,11 @@ import torch as th
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_hopper.common.buffers import PGRolloutBuffer
 from sb3_hopper.common.checks import shown
 from sb3_hopper.common.pg_algorithm import PolicyGradientAlgorithm
 from sb3_hopper.common.policies import PGActorCriticPolicy
-from sb3_hopper.one_step_ac.policies import MlpPolicy
+from sb3_hopper.one_step_ac.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
 
 class OneStepActorCritic(PolicyGradientAlgorithm):
@@ -41,6 +42,9 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
     :param discounted_policy_gradient: Whether to multiply the policy-gradient term of step ``t`` by
         ``gamma ** t`` (the ``I`` of Sutton & Barto's pseudocode; most implementations drop it)
     :param handle_timeout_termination: Whether to bootstrap with ``V(terminal_obs)`` on time-limit truncation
+    :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
+        (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
+    :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
     :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
         the reported success rate, mean episode length, and mean reward over
     :param tensorboard_log: the log location for tensorboard (if None, no logging)
@@ -51,9 +55,23 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
     :param device: Device (cpu, cuda, ...) on which the code should be run.
         Setting it to auto, the code will be run on the GPU if possible.
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    :param kwargs: SB3's on-policy arguments that do not apply here (``vf_coef``, ``use_rms_prop``, ``clip_range``, ...):
+        each is refused with the reason (:meth:`PolicyGradientAlgorithm.refuse_arguments`)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": MlpPolicy,
+        "CnnPolicy": CnnPolicy,
+        "MultiInputPolicy": MultiInputPolicy,
+    }
+    refused_arguments: ClassVar[dict[str, str]] = {
+        **PolicyGradientAlgorithm.refused_arguments,
+        "n_steps": "a one-step actor-critic's rollout is one step (online=True) or complete episodes (online=False); "
+        "n-step bootstrapped rollouts are Reinforce(n_steps=...)",
+        "n_episodes": "the offline update takes one complete episode per env that ends (online=False)",
+        "gae_lambda": "its advantage is the one-step TD error (lambda=0): GAEReinforce takes gae_lambda",
+        "critic_target": "its critic regresses on the one-step target r + gamma V(s')",
+    }
 
     def __init__(
         self,
@@ -69,6 +87,8 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
         normalize_advantage: bool = False,
         discounted_policy_gradient: bool = False,
         handle_timeout_termination: bool = True,
+        rollout_buffer_class: type[PGRolloutBuffer] | None = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -76,7 +96,9 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
         seed: int | None = None,
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
+        **kwargs: Any,
     ):
+        self.refuse_arguments(kwargs)
         if not isinstance(online, bool):
             raise ValueError(f"online={shown(online)} is invalid: expected True (update every step) or False (every episode)")
         self.online = online
@@ -97,6 +119,8 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
             normalize_advantage=normalize_advantage,
             discounted_policy_gradient=discounted_policy_gradient,
             handle_timeout_termination=handle_timeout_termination,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,

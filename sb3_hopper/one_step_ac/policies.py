@@ -1,6 +1,8 @@
-from sb3_hopper.common.policies import PGActorCriticPolicy
+from sb3_hopper.common.policies import PGActorCriticCnnPolicy, PGActorCriticPolicy, PGMultiInputActorCriticPolicy
 
-# This file is here just to define MlpPolicy to work for OneStepActorCritic
+# This file is here just to define the policy aliases of OneStepActorCritic (SB3's three)
 MlpPolicy = PGActorCriticPolicy
+CnnPolicy = PGActorCriticCnnPolicy
+MultiInputPolicy = PGMultiInputActorCriticPolicy
 
-__all__ = ["MlpPolicy"]
+__all__ = ["CnnPolicy", "MlpPolicy", "MultiInputPolicy"]

@@ -4,10 +4,10 @@ import torch as th
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
-from sb3_hopper.common.buffers import CriticTarget
+from sb3_hopper.common.buffers import CriticTarget, PGRolloutBuffer
 from sb3_hopper.common.pg_algorithm import PolicyGradientAlgorithm
 from sb3_hopper.common.policies import PGActorCriticPolicy
-from sb3_hopper.reinforce.policies import MlpPolicy
+from sb3_hopper.reinforce.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
 
 class Reinforce(PolicyGradientAlgorithm):
@@ -43,6 +43,9 @@ class Reinforce(PolicyGradientAlgorithm):
     :param discounted_policy_gradient: Whether to multiply the policy-gradient term of step ``t`` by
         ``gamma ** t`` (Sutton & Barto's pseudocode; most implementations drop it)
     :param handle_timeout_termination: Whether to bootstrap with ``V(terminal_obs)`` on time-limit truncation
+    :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
+        (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
+    :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
     :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
         the reported success rate, mean episode length, and mean reward over
     :param tensorboard_log: the log location for tensorboard (if None, no logging)
@@ -53,9 +56,20 @@ class Reinforce(PolicyGradientAlgorithm):
     :param device: Device (cpu, cuda, ...) on which the code should be run.
         Setting it to auto, the code will be run on the GPU if possible.
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    :param kwargs: SB3's on-policy arguments that do not apply here (``vf_coef``, ``use_rms_prop``, ``clip_range``, ...):
+        each is refused with the reason (:meth:`PolicyGradientAlgorithm.refuse_arguments`)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": MlpPolicy,
+        "CnnPolicy": CnnPolicy,
+        "MultiInputPolicy": MultiInputPolicy,
+    }
+    refused_arguments: ClassVar[dict[str, str]] = {
+        **PolicyGradientAlgorithm.refused_arguments,
+        "gae_lambda": "Reinforce's advantage is the Monte-Carlo G_t - V(s_t): GAEReinforce takes gae_lambda",
+        "critic_target": "Reinforce's critic regresses on the Monte-Carlo return G_t: GAEReinforce takes critic_target",
+    }
 
     def __init__(
         self,
@@ -72,6 +86,8 @@ class Reinforce(PolicyGradientAlgorithm):
         normalize_advantage: bool = False,
         discounted_policy_gradient: bool = False,
         handle_timeout_termination: bool = True,
+        rollout_buffer_class: type[PGRolloutBuffer] | None = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -79,7 +95,9 @@ class Reinforce(PolicyGradientAlgorithm):
         seed: int | None = None,
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
+        **kwargs: Any,
     ):
+        self.refuse_arguments(kwargs)
         super().__init__(
             policy,
             env,
@@ -96,6 +114,8 @@ class Reinforce(PolicyGradientAlgorithm):
             normalize_advantage=normalize_advantage,
             discounted_policy_gradient=discounted_policy_gradient,
             handle_timeout_termination=handle_timeout_termination,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
@@ -141,6 +161,9 @@ class GAEReinforce(PolicyGradientAlgorithm):
     :param discounted_policy_gradient: Whether to multiply the policy-gradient term of step ``t`` by
         ``gamma ** t`` (Sutton & Barto's pseudocode; most implementations drop it)
     :param handle_timeout_termination: Whether to bootstrap with ``V(terminal_obs)`` on time-limit truncation
+    :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
+        (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
+    :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
     :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
         the reported success rate, mean episode length, and mean reward over
     :param tensorboard_log: the log location for tensorboard (if None, no logging)
@@ -151,9 +174,15 @@ class GAEReinforce(PolicyGradientAlgorithm):
     :param device: Device (cpu, cuda, ...) on which the code should be run.
         Setting it to auto, the code will be run on the GPU if possible.
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    :param kwargs: SB3's on-policy arguments that do not apply here (``vf_coef``, ``use_rms_prop``, ``clip_range``, ...):
+        each is refused with the reason (:meth:`PolicyGradientAlgorithm.refuse_arguments`)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": MlpPolicy,
+        "CnnPolicy": CnnPolicy,
+        "MultiInputPolicy": MultiInputPolicy,
+    }
 
     def __init__(
         self,
@@ -172,6 +201,8 @@ class GAEReinforce(PolicyGradientAlgorithm):
         normalize_advantage: bool = False,
         discounted_policy_gradient: bool = False,
         handle_timeout_termination: bool = True,
+        rollout_buffer_class: type[PGRolloutBuffer] | None = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -179,7 +210,9 @@ class GAEReinforce(PolicyGradientAlgorithm):
         seed: int | None = None,
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
+        **kwargs: Any,
     ):
+        self.refuse_arguments(kwargs)
         super().__init__(
             policy,
             env,
@@ -196,6 +229,8 @@ class GAEReinforce(PolicyGradientAlgorithm):
             normalize_advantage=normalize_advantage,
             discounted_policy_gradient=discounted_policy_gradient,
             handle_timeout_termination=handle_timeout_termination,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
