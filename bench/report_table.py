@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from sb3_hopper import registry
-from sb3_hopper.experiments.report import AUC_UNIT, folder_protocol, load_runs, row_label
+from sb3_hopper.callbacks import report_auc
+from sb3_hopper.experiments.report import folder_protocol, load_runs, row_label
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
@@ -99,7 +100,7 @@ def auc(row: str) -> str:
     for folder in AUC_FOLDERS:
         runs = [run for run in runs_of(folder, row) if run["timesteps"] < 200_000]
         if runs:
-            return cell([run["auc"] / AUC_UNIT for run in runs], digits=1)
+            return cell([report_auc(run["auc"]) for run in runs], digits=1)
     return "not run yet"
 
 

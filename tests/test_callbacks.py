@@ -1,16 +1,19 @@
-"""AUCEvalCallback: AUC on known curves, timestep-based frequency, best model, SB3's own algorithms."""
+"""AUCEvalCallback: AUC on known curves, timestep-based frequency, best model, SB3's own algorithms, EvalCallback's
+signature."""
+
+import inspect
 
 import numpy as np
 import pytest
 from envs import TargetEnv
 from stable_baselines3 import PPO, SAC
-from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback, StopTrainingOnRewardThreshold
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_hopper import OneStepActorCritic, Reinforce
-from sb3_hopper.callbacks import AUCEvalCallback, curve_auc
+from sb3_hopper.callbacks import REPORT_AUC_SCALE, AUCEvalCallback, curve_auc, report_auc
 
 
 @pytest.mark.parametrize(("timesteps", "returns", "auc", "normalized"), [
@@ -22,6 +25,13 @@ from sb3_hopper.callbacks import AUCEvalCallback, curve_auc
 ])  # fmt: skip
 def test_curve_auc(timesteps, returns, auc, normalized):
     assert curve_auc(timesteps, returns) == (pytest.approx(auc), pytest.approx(normalized))
+
+
+def test_report_auc_unit():
+    # The report's 41: an average return of 410 over 100k steps
+    auc, normalized = curve_auc([0, 100_000], [410.0, 410.0])
+    assert normalized == pytest.approx(410.0) and report_auc(auc) == pytest.approx(41.0)
+    assert report_auc(auc) == auc / REPORT_AUC_SCALE
 
 
 def test_curve_auc_rejects_bad_curves():
@@ -163,3 +173,32 @@ def test_each_evaluation_line_says_the_time_elapsed_and_the_eta(capsys, monkeypa
     # line): three times that to go
     assert lines[0].endswith(", 30s elapsed, ETA 1m30s")
     assert lines[-1].endswith("s elapsed")  # the budget spent: no ETA
+
+
+def test_positional_parameters_are_eval_callbacks():
+    ours = list(inspect.signature(AUCEvalCallback).parameters.values())
+    theirs = list(inspect.signature(EvalCallback).parameters.values())
+    assert [(p.name, p.kind) for p in ours[: len(theirs)]] == [(p.name, p.kind) for p in theirs]
+    # The rest, this class's own, are keyword-only
+    assert [p.name for p in ours[len(theirs) :]] == ["eval_at_start", "n_eval_envs", "seed"]
+    assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in ours[len(theirs) :])
+
+
+def test_own_parameters_given_positionally_are_refused():
+    with pytest.raises(TypeError, match="positional argument"):
+        AUCEvalCallback(TargetEnv(), None, None, 2, 100, None, None, True, False, 0, False, True)  # eval_at_start
+    # EvalCallback's order: an eval_freq where callback_on_new_best belongs is named, not taken for a callback
+    with pytest.raises(TypeError, match=r"callback_on_new_best=100 is invalid: expected a BaseCallback or None"):
+        AUCEvalCallback(TargetEnv(), 100)
+
+
+@pytest.mark.parametrize("callback_class", [EvalCallback, AUCEvalCallback])
+def test_stop_on_reward_threshold_given_positionally(callback_class):
+    # EvalCallback(eval_env, StopTrainingOnRewardThreshold(...)): TargetEnv's returns are above -1e6 from the start,
+    # so the first evaluation (at 100 timesteps, one env: a call a timestep for EvalCallback too) stops training
+    stop = StopTrainingOnRewardThreshold(reward_threshold=-1e6, verbose=0)
+    callback = callback_class(TargetEnv(), stop, eval_freq=100, n_eval_episodes=1, verbose=0, warn=False)
+    assert callback.callback_on_new_best is stop
+    model = Reinforce("MlpPolicy", make_vec_env(TargetEnv), n_steps=10, n_critic_updates=1, seed=0)
+    model.learn(1000, callback=callback)
+    assert model.num_timesteps == 100 and callback.n_calls == 100

@@ -24,6 +24,21 @@ EVAL_ENVS = 10
 # numpy.trapz is gone in NumPy 2.4; numpy.trapezoid arrived in 2.0
 _trapezoid = getattr(np, "trapezoid", None) or np.trapz  # type: ignore[attr-defined]
 
+# The report's AUC unit, as we infer it (the report does not state it): ``auc`` (return x timesteps) divided by this.
+# Its figures fit it: its 41 for REINFORCE with GAE is an average return of about 410 over the first 100k steps
+# (410 x 100_000 / 1_000_000), its 79 for SAC one of 790.
+REPORT_AUC_SCALE = 1_000_000
+
+
+def report_auc(auc: float) -> float:
+    """
+    An ``auc`` (return x timesteps, see :func:`curve_auc`) in the report's unit: ``auc / REPORT_AUC_SCALE``.
+
+    :param auc: the trapezoid integral of the mean evaluation return over timesteps
+    :return: that in the report's unit (an average return of 410 over 100k steps gives 41)
+    """
+    return float(auc) / REPORT_AUC_SCALE
+
 
 def curve_auc(timesteps: Any, mean_returns: Any) -> tuple[float, float]:
     """
@@ -79,16 +94,23 @@ class AUCEvalCallback(EvalCallback):
 
     Differences from ``EvalCallback``:
 
-    * ``eval_freq`` counts environment timesteps, whatever the number of training envs (an evaluation
-      runs at the first step at or past each multiple of ``eval_freq``); ``eval_at_start=True`` adds one
-      at the start of training;
+    * the positional parameters are ``EvalCallback``'s, in its order (``eval_env, callback_on_new_best,
+      callback_after_eval, n_eval_episodes, eval_freq, log_path, best_model_save_path, deterministic,
+      render, verbose, warn``); this class's own (``eval_at_start``, ``n_eval_envs``, ``seed``) are
+      keyword-only;
+    * ``n_eval_episodes`` defaults to 20 (the report's protocol), not 5;
+    * ``eval_freq`` (default 10_000, as SB3's) counts environment timesteps, whatever the number of
+      training envs, where SB3's counts calls of the callback (``env.step`` calls, ``n_envs`` timesteps
+      each); an evaluation runs at the first step at or past each multiple of ``eval_freq``;
+      ``eval_at_start=True`` adds one at the start of training;
     * the curve (timesteps, per-episode returns and lengths) is kept in memory even without ``log_path``
       (``timesteps``, ``results``, ``ep_lengths``, ``auc``), and with ``log_path`` written to
       ``evaluations.npz`` (SB3's keys, plus ``auc`` and ``auc_normalized``) and ``evaluations.csv``;
     * ``eval_seconds`` adds up the wall-clock time of the evaluations;
     * logs ``eval/mean_reward``, ``eval/std_reward``, ``eval/mean_ep_length``, ``eval/auc`` (the
-      trapezoid integral of the mean return over timesteps) and ``eval/auc_normalized`` (that divided by
-      the timestep span: the average return over the curve);
+      trapezoid integral of the mean return over timesteps, return x timesteps) and ``eval/auc_normalized``
+      (that divided by the timestep span: the average return over the curve, return units); the report's
+      unit is ``auc / REPORT_AUC_SCALE`` (:func:`report_auc`);
     * with ``best_model_save_path``, saves ``best_model.zip`` and, when training uses ``VecNormalize``,
       its statistics as ``best_model_vecnormalize.pkl``; ``best_probe`` keeps the saved policy's
       deterministic actions on fixed observations, and ``check_best(loaded)`` compares a loaded model's
@@ -105,38 +127,45 @@ class AUCEvalCallback(EvalCallback):
     Calling ``on_training_end`` twice (rl_zoo3 does) changes nothing.
 
     :param eval_env: The environment used for evaluation, or its env id
-    :param eval_freq: Evaluate the agent every ``eval_freq`` environment timesteps
-    :param n_eval_episodes: The number of episodes to test the agent
-    :param eval_at_start: Whether to evaluate once at the start of training
-    :param n_eval_envs: Number of evaluation envs when ``eval_env`` is an env id
+    :param callback_on_new_best: Callback to trigger when there is a new best model according to the ``mean_reward``
+    :param callback_after_eval: Callback to trigger after every evaluation
+    :param n_eval_episodes: The number of episodes to test the agent (default 20, SB3's is 5)
+    :param eval_freq: Evaluate the agent every ``eval_freq`` environment timesteps (SB3's: calls of the callback)
     :param log_path: Path to a folder where the evaluations (``evaluations.npz``, ``evaluations.csv``) will be saved
     :param best_model_save_path: Path to a folder where the best model according to performance on the eval env will be saved
     :param deterministic: Whether the evaluation should use a stochastic or deterministic actions
-    :param callback_on_new_best: Callback to trigger when there is a new best model according to the ``mean_reward``
-    :param callback_after_eval: Callback to trigger after every evaluation
     :param render: Whether to render or not the environment during evaluation
     :param verbose: Verbosity level: 0 for no output, 1 for indicating information about evaluation results
     :param warn: Passed to ``evaluate_policy`` (warns if ``eval_env`` has not been wrapped with a Monitor wrapper)
-    :param seed: Seed of the evaluation envs when ``eval_env`` is an env id
+    :param eval_at_start: Whether to evaluate once at the start of training (keyword-only)
+    :param n_eval_envs: Number of evaluation envs when ``eval_env`` is an env id (keyword-only)
+    :param seed: Seed of the evaluation envs when ``eval_env`` is an env id (keyword-only)
     """
 
     def __init__(
         self,
         eval_env: gym.Env | VecEnv | str,
-        eval_freq: int = 10_000,
+        callback_on_new_best: BaseCallback | None = None,
+        callback_after_eval: BaseCallback | None = None,
         n_eval_episodes: int = 20,
-        eval_at_start: bool = False,
-        n_eval_envs: int = 1,
+        eval_freq: int = 10_000,
         log_path: str | None = None,
         best_model_save_path: str | None = None,
         deterministic: bool = True,
-        callback_on_new_best: BaseCallback | None = None,
-        callback_after_eval: BaseCallback | None = None,
         render: bool = False,
         verbose: int = 1,
         warn: bool = True,
+        *,
+        eval_at_start: bool = False,
+        n_eval_envs: int = 1,
         seed: int | None = None,
     ):
+        for name, callback in (("callback_on_new_best", callback_on_new_best), ("callback_after_eval", callback_after_eval)):
+            if callback is not None and not isinstance(callback, BaseCallback):
+                raise TypeError(
+                    f"{name}={callback!r} is invalid: expected a BaseCallback or None (the parameters follow "
+                    "EvalCallback's order: pass eval_freq and n_eval_episodes by keyword)"
+                )
         if not (isinstance(eval_freq, (int, np.integer)) and eval_freq >= 1):
             raise ValueError(f"eval_freq={eval_freq!r} is invalid: expected a number of timesteps >= 1")
         if not (isinstance(n_eval_episodes, (int, np.integer)) and n_eval_episodes >= 1):

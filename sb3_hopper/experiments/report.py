@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from sb3_hopper import registry
+from sb3_hopper.callbacks.auc_eval import REPORT_AUC_SCALE, report_auc
 from sb3_hopper.common.config import ConfigError
 from sb3_hopper.configs import RunOptions
 from sb3_hopper.experiments.folder import FINAL_EVALUATIONS, KEPT, FolderRuns, read_record, scan, to_stderr
@@ -19,9 +20,8 @@ RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance
                   "best_eval_mean", "best_eval_at", "final", "kept", "auc", "auc_normalized", "evaluations",
                   "train_seconds")  # fmt: skip
 
-# The report does not state its AUC's unit; its figures fit numpy.trapz of the mean return over timesteps divided by
-# 1e6 (its 41 for REINFORCE with GAE: an average return of 410 over the first 100k steps, its 79 for SAC: 790)
-AUC_UNIT = 1e6
+# The report's AUC unit (sb3_hopper.callbacks.REPORT_AUC_SCALE, where it is defined), under the name bench scripts import
+AUC_UNIT = REPORT_AUC_SCALE
 
 
 def load_runs(out: Path, warn: Callable[[str], None] = to_stderr) -> list[dict[str, Any]]:
@@ -199,7 +199,7 @@ def write_table(out: Path, found: FolderRuns | None = None) -> str:
         row = registry.REGISTRY.get(name)
         performance = [run["performance"] for run in row_runs]
         normalized = [run["auc_normalized"] for run in row_runs]
-        auc = [run["auc"] / AUC_UNIT for run in row_runs]
+        auc = [report_auc(run["auc"]) for run in row_runs]
         final = [run["final"] for run in row_runs if "final" in run]
         kept = sum(run.get("kept", False) for run in row_runs)
         iqm, low, high = iqm_ci(performance)
