@@ -28,7 +28,7 @@ import yaml
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sb3_hopper import registry
+from sb3_hopper import __version__, registry
 from sb3_hopper.callbacks import EVAL_ENVS
 from sb3_hopper.callbacks.auc_eval import same_space
 from sb3_hopper.common import video
@@ -144,6 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sb3-hopper", description=__doc__.splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the full traceback of a failure")
     commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,record,reproduce,table,plot,zoo}")
 
