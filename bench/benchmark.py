@@ -380,8 +380,8 @@ def readme_table(
                      f"{metric.split(':')[1].strip()}) |")  # fmt: skip
     lines += [
         "",
-        "SAC at 100k steps (10 evaluation episodes every 5000 steps, best weights over 50), our tuned entry's final "
-        f"beside Tianshou's SAC ({TIANSHOU_100K.split(':')[1].strip()}; its 100k are 110k env steps):",
+        "SAC at 100k steps (10 evaluation episodes every 5000 steps): our tuned entry's final beside Tianshou's SAC. "
+        f"Tianshou's number is {TIANSHOU_100K.split(':')[1].strip()}; its 100k are 110k env steps.",
         "",
         "| task | ours: tuned SAC final at 100k | Tianshou SAC at 100k |",
         "|---|---|---|",

@@ -1,12 +1,17 @@
-"""The README's first results table: per report row, the report's numbers, ours with the report's settings at the
+"""The report's results table beside ours: per report row, the report's numbers, ours with the report's settings at the
 matched budget, ours tuned, and the best public number at that budget, each cell from a committed results folder.
 
-    python bench/report_table.py    # writes docs/results/report_table.md and the table between README.md's markers
+    python bench/report_table.py    # writes docs/results/report_table.md and README.md's headline table
+
+docs/results/report_table.md has every number (AUCs, finals beside best weights, the SAC rows at 500k); README.md's
+headline table (between its markers) has one number a cell: like beside like, the report's best weights beside ours
+with the report's settings, our tuned entry's final beside the best public final at the same budget.
 
 A cell names its seeds; a row or budget without committed runs says so (nothing from a 5k-step run is used).
 """
 
 import argparse
+import collections
 import re
 import sys
 from pathlib import Path
@@ -35,6 +40,7 @@ AUC_FOLDERS = ("reproduce_onpolicy_100k", "report_sac_100k")
 # What a SAC run's engine is called in a cell (result.json's spec.options.engine)
 ENGINES = {"sb3": "SB3", "sbx": "SBX"}
 # Public numbers on Hopper (DESIGN.md section 3): final return at 100k / at 1M, and the source
+# (the headline table names the source by its first words, before the first comma)
 PUBLIC = {
     "gae_reinforce": ("Spinning Up VPG (GAE), 3 seeds", None, 391),
     "reinforce": ("Tianshou REINFORCE, Hopper-v3, 10 seeds", 199, 390),
@@ -48,6 +54,8 @@ CLUSTER = (
     "`sb3-hopper reproduce --rows sac_auto sac_fixed --timesteps 1000000 --eval-freq 10000 "
     "--out docs/results/report_sac_1m --backend ray --address auto`"
 )
+# The libraries whose versions move a run's numbers (each run's result.json records them)
+LIBRARIES = ("mujoco", "gymnasium", "stable-baselines3", "torch")
 BEGIN, END = "<!-- report-table: bench/report_table.py -->", "<!-- /report-table -->"
 
 
@@ -131,6 +139,47 @@ def table() -> str:
     return "\n".join(lines) + "\n"
 
 
+def spread(values: list[float]) -> str:
+    return f"{np.mean(values):.0f} ± {np.std(values):.0f}"
+
+
+def headline() -> str:
+    """README's table: one number a cell, each column one metric; the seed counts are checked to be equal."""
+    lines = [
+        "| report's row (budget; our tuned entry) | report: best weights | ours, report's settings: best weights "
+        "| ours, tuned: final | best public: final |",
+        "|---|---|---|---|---|",
+    ]
+    seeds, versions = set(), collections.defaultdict(set)
+    unrecorded = counted = 0
+    for row, folder, budget, tuned_folder, tuned_row in ROWS:
+        record = registry.REGISTRY[row]
+        assert record.report is not None
+        ours, tuned = runs_of(folder, row), runs_of(tuned_folder, tuned_row)
+        seeds |= {len(ours), len(tuned)}
+        for run in ours + tuned:
+            recorded = run.get("versions") or {}
+            unrecorded += not recorded
+            counted += 1
+            for library in LIBRARIES:
+                if recorded:
+                    versions[library].add(recorded.get(library, "not recorded"))
+        source, at_100k, at_1m = PUBLIC[row]
+        public = at_100k if budget == "100k" else at_1m
+        lines.append(
+            f"| {record.label} ({budget}; `{tuned_row}`) | {record.report[0]:.0f} ± {record.report[1]:.0f} "
+            f"| {spread([run['performance'] for run in ours]) if ours else 'not run yet'} "
+            f"| {spread([run['final'] for run in tuned]) if tuned else 'not run yet'} "
+            f"| {public if public is not None else '-'} ({source.split(',')[0]}) |"
+        )
+    assert len(seeds) == 1, f"the headline table's cells have different seed counts: {sorted(seeds)}"
+    used = ", ".join(f"{library} {' or '.join(sorted(versions[library]))}" for library in LIBRARIES)
+    lines += ["", f"Each of our cells: mean ± std over {seeds.pop()} seeds. The runs' libraries: {used}."]
+    if unrecorded:
+        lines[-1] += f" {unrecorded} of the {counted} runs predate the record of versions in their result.json."
+    return "\n".join(lines) + "\n"
+
+
 def write_between(readme: Path, begin: str, end: str, text: str) -> None:
     """Put ``text`` between the ``begin`` and ``end`` markers of ``readme`` (left as it is without them)."""
     content = readme.read_text()
@@ -145,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     text = table()
     (RESULTS / "report_table.md").write_text(text)
-    write_between(args.readme, BEGIN, END, text)
+    write_between(args.readme, BEGIN, END, headline())
     print(text)
     return 0
 
