@@ -253,3 +253,77 @@ def test_reinforce_with_one_step_rollouts_takes_it_too():
         models.append(model.learn(200))
     assert models[0].numpy_engine() is not None and models[1].numpy_engine() is None
     _assert_same_parameters(*models, atol=1e-3)  # 100 updates of 80 critic steps each: 8000 Adam steps of rounding
+
+
+class ChangeAt(BaseCallback):
+    """Apply ``change(model)`` once, at the step ``at`` of training (as a user's callback may)."""
+
+    def __init__(self, at: int, change):
+        super().__init__()
+        self.at, self.change = at, change
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps == self.at:
+            self.change(self.model)
+        return True
+
+
+def _set_group(optimizer: str, key: str, value):
+    def change(model):
+        optimizer_ = model.policy.optimizer if optimizer == "actor" else model.critic_optimizer
+        optimizer_.param_groups[0][key] = value
+
+    return change
+
+
+def _freeze(model):
+    model.policy.action_net.weight.requires_grad_(False)
+
+
+def _gradient_hook(model):
+    model.policy.value_net.weight.register_hook(lambda grad: grad * 3.0)
+
+
+def _forward_hook(model):
+    model.policy.mlp_extractor.policy_net[0].register_forward_hook(lambda module, args, output: output * 0.5)
+
+
+def _shrink(optimizer, args, kwargs):
+    with th.no_grad():
+        for param in optimizer.param_groups[0]["params"]:
+            param.mul_(0.99)
+
+
+def _step_hook(model):
+    model.critic_optimizer.register_step_post_hook(_shrink)
+
+
+# Each change, and whether the engine takes it (built again with the new values) or hands the update to torch.
+# AMSGrad switched on mid-training is left out: torch's own Adam fails on it (no max_exp_avg_sq in its state)
+LATER_CHANGES = {
+    "actor betas": (_set_group("actor", "betas", (0.5, 0.9)), True),
+    "critic eps": (_set_group("critic", "eps", 1e-2), True),
+    "critic weight decay": (_set_group("critic", "weight_decay", 0.1), False),
+    "a frozen parameter": (_freeze, False),
+    "a gradient hook": (_gradient_hook, False),
+    "a forward hook": (_forward_hook, False),
+    "an optimizer step hook": (_step_hook, False),
+}
+
+
+@pytest.mark.parametrize("change", LATER_CHANGES)
+def test_a_change_after_the_build_is_computed_as_torch_computes_it(change):
+    """A callback that changes the optimizers' options, freezes a parameter or adds a hook after the engine was
+    built: the engine is built again with the new values where it computes them, and hands the update to torch
+    where it does not, at that step; the parameters are torch's (they parted by 4-200% of how far they moved when
+    the engine checked its preconditions only when it was built)."""
+    apply, rebuilt = LATER_CHANGES[change]
+    runs = []
+    for numpy_update in (True, False):
+        model = OneStepActorCritic("MlpPolicy", TargetEnv(), online=True, seed=1)
+        model.numpy_update = numpy_update
+        model.learn(80, callback=ChangeAt(30, apply))
+        runs.append(model)
+    assert (runs[0].numpy_engine() is not None) == rebuilt
+    for numpy_param, torch_param in zip(runs[0].policy.parameters(), runs[1].policy.parameters(), strict=True):
+        assert th.allclose(numpy_param, torch_param, atol=1e-6), change

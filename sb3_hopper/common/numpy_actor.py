@@ -10,6 +10,7 @@ from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 from torch import nn
+from torch.nn.modules import module as module_hooks
 
 if TYPE_CHECKING:
     from sb3_hopper.common.policies import PGActorCriticPolicy
@@ -23,6 +24,31 @@ def _relu(x: np.ndarray) -> np.ndarray:
 _ACTIVATIONS: dict[type[nn.Module], Callable[[np.ndarray], np.ndarray]] = {nn.Tanh: np.tanh, nn.ReLU: _relu}
 
 Layer = tuple[np.ndarray, np.ndarray] | Callable[[np.ndarray], np.ndarray]
+
+
+# torch's hooks on every module (register_module_forward_hook, ...): a NumPy path would not call them
+_GLOBAL_MODULE_HOOKS = tuple(
+    getattr(module_hooks, name)
+    for name in ("_global_forward_hooks", "_global_forward_pre_hooks", "_global_backward_hooks", "_global_backward_pre_hooks")
+    if hasattr(module_hooks, name)
+)
+
+
+def without_hooks(modules: Iterable[nn.Module], params: Iterable[th.Tensor]) -> bool:
+    """
+    Whether torch would compute these modules and parameters as plain arithmetic: no forward or backward hook on
+    a module (its own or torch's global ones), no gradient hook on a parameter, every parameter trainable. The
+    NumPy paths compute the modules' arithmetic only, so they stand in only while this holds; it is checked at
+    each use (a callback may add a hook or freeze a parameter at any step), at the cost of a few attribute reads.
+    """
+    if any(_GLOBAL_MODULE_HOOKS):
+        return False
+    for module in modules:
+        if module._forward_hooks or module._forward_pre_hooks or module._backward_hooks or module._backward_pre_hooks:
+            return False
+    return all(
+        param.requires_grad and not param._backward_hooks and not param._post_accumulate_grad_hooks for param in params
+    )
 
 
 def overridden(obj: object, base: type, names: Iterable[str]) -> list[str]:
@@ -87,6 +113,7 @@ class NumpyGaussianActor:
     ):
         self._params = params
         self._pointers = [param.data_ptr() for param in params]
+        self._modules: list[nn.Module] = []  # the modules it stands in for (set by build), checked for hooks
         self._layers = layers
         self._mean = mean
         self._log_std = log_std
@@ -137,11 +164,16 @@ class NumpyGaussianActor:
         mean_bounds = None
         if policy.squash_mean:
             mean_bounds = (policy.mean_center.numpy(), policy.mean_scale.numpy())
-        return cls(params, layers, mean, log_std, policy._log_std_bounds, policy.action_space.shape, mean_bounds)  # type: ignore[arg-type]
+        actor = cls(params, layers, mean, log_std, policy._log_std_bounds, policy.action_space.shape, mean_bounds)  # type: ignore[arg-type]
+        actor._modules = [*policy.pi_features_extractor.modules(), *policy.mlp_extractor.policy_net.modules(), action_net]
+        if policy.state_dependent_std:
+            actor._modules.append(policy.log_std_net)
+        return actor if actor.valid() else None
 
     def valid(self) -> bool:
-        """Whether the views still show the parameters (False once a parameter's storage was replaced)."""
-        return [param.data_ptr() for param in self._params] == self._pointers
+        """Whether the views still show the parameters (False once a parameter's storage was replaced), and torch
+        would still compute them as plain arithmetic (:func:`without_hooks`)."""
+        return [param.data_ptr() for param in self._params] == self._pointers and without_hooks(self._modules, ())
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         features = np.asarray(obs, dtype=np.float32).reshape(len(obs), -1)

@@ -18,9 +18,12 @@ tensors: :meth:`NumpyActorCriticUpdate.valid` then fails and the engine is built
 The engine is built only where it provably computes what the torch update computes (:meth:`build`):
 the stock Gaussian actor of :class:`~sb3_hopper.common.numpy_actor.NumpyGaussianActor`, the stock critic
 (a ``Linear`` and ``Tanh``/``ReLU`` MLP and a ``Linear`` head over the flattened observation), both
-optimizers ``th.optim.Adam`` with one parameter group and no weight decay, AMSGrad or maximize. Its
-results equal torch's to float rounding (``tests/test_numpy_update.py`` compares gradients, steps and
-whole runs).
+optimizers ``th.optim.Adam`` with one parameter group and no weight decay, AMSGrad or maximize, and no
+hook on a module, a parameter or an optimizer step, every parameter trainable. These are checked again
+at each use (:meth:`NumpyActorCriticUpdate.valid`): a callback that changes an option, freezes a
+parameter or adds a hook hands the update to torch (or rebuilds the engine with new betas or eps) at
+that step. Its results equal torch's to float rounding (``tests/test_numpy_update.py`` compares
+gradients, steps and whole runs).
 """
 
 import math
@@ -32,8 +35,9 @@ import torch as th
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 from torch import nn
+from torch.optim import optimizer as optimizer_hooks
 
-from sb3_hopper.common.numpy_actor import observations_as_features, overridden
+from sb3_hopper.common.numpy_actor import observations_as_features, overridden, without_hooks
 
 if TYPE_CHECKING:
     from sb3_hopper.common.policies import PGActorCriticPolicy
@@ -98,6 +102,7 @@ class _FlatAdam:
             offset += size
         self._state = optimizer.state
         self._pointers = [param.data_ptr() for param in self.params]
+        self._ids = [id(param) for param in self.params]
         self.param, self.grad, self.exp_avg, self.exp_avg_sq = (
             flat[name].numpy() for name in ("param", "grad", "exp_avg", "exp_avg_sq")
         )
@@ -119,16 +124,28 @@ class _FlatAdam:
             offset += size
 
     @staticmethod
-    def supported(optimizer: th.optim.Optimizer) -> bool:
-        """Whether this is an Adam the engine computes: one parameter group of float32 CPU tensors, no other option."""
-        if type(optimizer) is not th.optim.Adam or len(optimizer.param_groups) != 1:
+    def _plain_group(optimizer: th.optim.Optimizer) -> bool:
+        """One parameter group with none of the options the engine does not compute, and no step hook."""
+        if len(optimizer.param_groups) != 1:
             return False
         group = optimizer.param_groups[0]
         if any(group.get(key, value) != value for key, value in _ADAM_DEFAULTS.items()):
             return False
         if group.get("decoupled_weight_decay", False) or isinstance(group["lr"], th.Tensor):
             return False
-        params = group["params"]
+        return not (
+            optimizer._optimizer_step_pre_hooks
+            or optimizer._optimizer_step_post_hooks
+            or optimizer_hooks._global_optimizer_pre_hooks
+            or optimizer_hooks._global_optimizer_post_hooks
+        )
+
+    @staticmethod
+    def supported(optimizer: th.optim.Optimizer) -> bool:
+        """Whether this is an Adam the engine computes: one parameter group of float32 CPU tensors, no other option."""
+        if type(optimizer) is not th.optim.Adam or not _FlatAdam._plain_group(optimizer):
+            return False
+        params = optimizer.param_groups[0]["params"]
         if any(p.dtype != th.float32 or p.device.type != "cpu" or not p.requires_grad for p in params):
             return False
         started = {len(optimizer.state[param]) > 0 for param in params}
@@ -138,8 +155,22 @@ class _FlatAdam:
         return started == {False}
 
     def valid(self) -> bool:
-        """Whether the torch tensors are still the views (False after a load, ``to()`` or a new state)."""
-        return self.optimizer.state is self._state and [param.data_ptr() for param in self.params] == self._pointers
+        """
+        Whether the torch tensors are still the views (False after a load, ``to()`` or a new state), and the
+        optimizer is still the one the engine computes: its group, parameters, betas and eps as built, no option or
+        step hook added since (a callback may change them at any step), every parameter trainable and hook-free.
+        """
+        optimizer, group = self.optimizer, self.group
+        return (
+            optimizer.state is self._state
+            and [param.data_ptr() for param in self.params] == self._pointers
+            and _FlatAdam._plain_group(optimizer)
+            and optimizer.param_groups[0] is group
+            and [id(param) for param in group["params"]] == self._ids
+            and tuple(group["betas"]) == (self.beta1, self.beta2)
+            and group["eps"] == self.eps
+            and without_hooks((), self.params)
+        )
 
     def clip(self, max_norm: float) -> float:
         """``th.nn.utils.clip_grad_norm_`` on the flat gradient: the norm before clipping."""
@@ -246,6 +277,12 @@ class NumpyActorCriticUpdate:
         self.log_std_low, self.log_std_high = policy._log_std_bounds
         self.mean_bounds = (policy.mean_center.numpy(), policy.mean_scale.numpy()) if policy.squash_mean else None
         self.critic = _Mlp([*policy.mlp_extractor.value_net, policy.value_net], self.critic_adam)
+        # Every module the engine computes, checked for hooks at each use
+        modules = [*policy.features_extractor.modules(), *policy.mlp_extractor.modules(), policy.action_net,
+                   policy.value_net, *([policy.log_std_net] if self.state_dependent_std else [])]  # fmt: skip
+        if not policy.share_features_extractor:
+            modules += [*policy.pi_features_extractor.modules(), *policy.vf_features_extractor.modules()]
+        self._modules = list(dict.fromkeys(modules))
         self._actor_cache: tuple | None = None
         self._critic_cache: tuple | None = None
         self._kept: tuple | None = None
@@ -285,11 +322,15 @@ class NumpyActorCriticUpdate:
             return None
         if any(True for _ in policy.features_extractor.parameters()):
             return None
-        return cls(policy, actor_optimizer, critic_optimizer)
+        if not without_hooks(policy.modules(), policy.parameters()):  # before the build re-points the tensors
+            return None
+        engine = cls(policy, actor_optimizer, critic_optimizer)
+        return engine if engine.valid() else None
 
     def valid(self) -> bool:
-        """Whether the policy's tensors are still this engine's views."""
-        return self.actor_adam.valid() and self.critic_adam.valid()
+        """Whether the policy's tensors are still this engine's views, and torch would still compute the update the
+        engine computes (:meth:`_FlatAdam.valid`; no hook on the policy's modules)."""
+        return self.actor_adam.valid() and self.critic_adam.valid() and without_hooks(self._modules, ())
 
     # The actor
 
