@@ -196,6 +196,18 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # normalised), and a critic that tracks its target closer (4 steps an update instead of 1)
         "rewards not scaled: VecNormalize on observations only": {"normalize": "dict(norm_obs=True, norm_reward=False)"},
         "4 critic steps an update": {"n_critic_updates": 4},
+        # Issue 44: what worked alone, together. fix7's closer critic is the one that finds hops, fix6's unscaled
+        # rewards the best final (a target that does not move with the return's running std), the squashed mean
+        # (fix2) the one that keeps the action means inside the bounds
+        "4 critic steps, rewards not scaled, squashed mean": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True)"},
+        # The same, with the actor's learning rate decayed linearly to 0 by the budget: fix7 loses its hops by
+        # 600-800k steps with updates of steady size, so that the last updates are the smallest (the critic's rate
+        # is kept, so that it still tracks its targets)
+        "4 critic steps, rewards not scaled, squashed mean, actor learning rate decayed to 0": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4"},
     },
 }  # fmt: skip
 
