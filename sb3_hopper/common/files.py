@@ -1,8 +1,12 @@
 """Files of a run written whole or not at all: a full disk, a kill or a second Ctrl-C mid-write never leaves a
-truncated file in place of a good one."""
+truncated file in place of a good one. A file is written to a temporary name beside it and renamed over its name, so
+a symbolic link there is replaced, never written through, and a file hard-linked elsewhere (``cp -al``) keeps its
+other names' content; :func:`own_files` does the same for a folder whose files are about to be written in place."""
 
 import contextlib
+import functools
 import os
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -18,7 +22,10 @@ def write_atomically(path: Path, write: Callable[[Path], Any]) -> None:
     """
     Write ``path`` whole or not at all: ``write`` writes a temporary file in the same folder (:func:`temporary_name`),
     which then replaces ``path`` in one rename. On a failure the temporary file is removed and the file of before, if
-    any, is kept.
+    any, is kept. The rename replaces the name itself: a symbolic link at ``path`` becomes the new file (what it led
+    to is never written), and a file hard-linked under other names keeps its content there. A temporary name left
+    behind (a kill mid-write, or a link in its place, as a ``cp -rs`` copy holds one) is removed first, never written
+    through.
 
     :param path: the file to write
     :param write: writes the file it is given (e.g. ``model.save``, ``lambda file: file.write_text(text)``)
@@ -27,6 +34,8 @@ def write_atomically(path: Path, write: Callable[[Path], Any]) -> None:
     """
     temporary = temporary_name(path)
     try:
+        with contextlib.suppress(FileNotFoundError):
+            temporary.unlink()  # a link's target is not touched
         write(temporary)
         # On the disk before the rename: an error of the delayed write shows here, not after the good file is gone
         descriptor = os.open(temporary, os.O_RDONLY)
@@ -42,3 +51,37 @@ def write_atomically(path: Path, write: Callable[[Path], Any]) -> None:
             cause = f"[Errno {error.errno}] {error.strerror}" if error.errno else str(error)
             raise OSError(f"cannot write {path}: {cause}; the file of before, if any, is kept") from error
         raise
+
+
+def own_files(folder: Path) -> list[Path]:
+    """
+    Make the files under ``folder`` its own before they are written in place (appended to, or rewritten by a library
+    that opens the name): a symbolic link to a file (a ``cp -rs`` copy's) and a file hard-linked under other names (a
+    ``cp -al`` copy's) are each replaced by a copy of their content (:func:`write_atomically`), a symbolic link to a
+    folder by a copy of that folder, and a link that leads nowhere is removed (a write would create its target). Files
+    that are the folder's own are left as they are; nothing a link leads to is written.
+
+    :param folder: the folder (a run's), which is not itself a link
+    :return: the paths replaced or removed
+    :raises OSError: a copy failed (a full disk): it names the file
+    """
+    replaced: list[Path] = []
+    for root, folders, files in os.walk(folder):  # links to folders are not followed: they are copied below
+        for name in [*folders, *files]:
+            path = Path(root) / name
+            if path.is_symlink():
+                if not path.exists():
+                    path.unlink()
+                elif path.is_dir():
+                    copy = path.with_name(f".{name}.own.{os.getpid()}.tmp")
+                    shutil.rmtree(copy, ignore_errors=True)
+                    shutil.copytree(path, copy)  # the links inside followed: the copy's files are its own
+                    path.unlink()
+                    os.replace(copy, path)
+                else:
+                    write_atomically(path, functools.partial(shutil.copy2, path))  # what it leads to, copied
+                replaced.append(path)
+            elif path.is_file() and path.stat().st_nlink > 1:
+                write_atomically(path, functools.partial(shutil.copy2, path))  # a new file: the other names keep theirs
+                replaced.append(path)
+    return replaced

@@ -9,7 +9,11 @@ A results folder of ``reproduce``::
     OUT/table.md, results.csv, learning_curves.png, diagnostics_ROW.png: rebuilt from the runs alone
 
 ``reproduce`` refuses a call whose env or protocol (:data:`FOLDER_FIELDS`) differs from the record's unless it is
-given ``--redo``, and refuses an existing folder that is not one of ours. A table counts a run only when:
+given ``--redo``, refuses an existing folder that is not one of ours, and a record of a version it does not read.
+``reproduce``, ``table`` and ``plot`` refuse a folder whose ``runs/``, row, run or ``superseded/`` folder is a symbolic
+link (:func:`check_links`), and write each of the folder's files to a temporary name renamed over it, so a link there
+(a ``cp -rs`` copy's) is replaced and a file hard-linked elsewhere (``cp -al``) keeps its other names' content. A
+table counts a run only when:
 
 * its folder is of the layout ``runs/ROW/seedS`` (``seed0.bak``, ``seed0 (copy)``, ``seed00`` are never counted);
 * its files are whole and of the right types (:func:`load_result`);
@@ -25,6 +29,7 @@ runs it counts, never from ``protocol.json`` alone: an edited record can make a 
 
 import json
 import math
+import os
 import re
 import sys
 import time
@@ -39,7 +44,7 @@ import yaml
 from sb3_hopper import registry
 from sb3_hopper.common.checks import shown
 from sb3_hopper.common.files import write_atomically
-from sb3_hopper.experiments.protocol import Protocol, result_row, run_spec
+from sb3_hopper.experiments.protocol import Protocol, counted, result_row, run_spec
 from sb3_hopper.run import accepted_overrides, load_spec_entry
 
 # The marker of a results folder's record (protocol.json); a record without it is of before it (still ours)
@@ -52,6 +57,10 @@ FOLDER_FIELDS = ("env_id", "timesteps", "eval_freq", "eval_episodes", "final_epi
 MISSING_CONFIG = "its config.yml is missing (the run was made after it was written): its entry cannot be checked"
 # A finished run's folder under runs/ROW/: seedS, S written as an integer is (no sign, no leading zero)
 RUN_FOLDER = re.compile(r"seed(0|[1-9][0-9]*)")
+# The lock of reproduce (.lock), and the new one it replaces a linked lock with (.lock.PID.tmp), left by a kill
+LOCK_FILE = re.compile(r"\.lock(\.[0-9]+\.tmp)?")
+# A temporary run folder's name (reproduce writes a run there, then renames it seedS)
+WORK_FOLDER = re.compile(r"\.seed(0|[1-9][0-9]*)\.tmp")
 
 # What a finished run's result.json must hold for a table to count it: (the key, whether its value is right, what it
 # must be); optional keys are checked where present
@@ -143,7 +152,16 @@ def read_record(out: Path) -> dict[str, Any] | None:
         record = json.loads(path.read_text())
     except (OSError, ValueError) as error:
         raise FolderError(f"{path} is unreadable ({type(error).__name__}: {error})") from None
-    if not isinstance(record, dict) or record.get("format", FOLDER_FORMAT) != FOLDER_FORMAT or "env_id" not in record:
+    if not isinstance(record, dict) or record.get("format", FOLDER_FORMAT) != FOLDER_FORMAT:
+        raise FolderError(f"{path} is not the record of an sb3-hopper results folder (the protocol.json reproduce writes)")
+    # Before its other fields: a record of a newer sb3-hopper may hold fields this one reads otherwise, or none
+    if "version" in record and not (_integer(record["version"]) and 1 <= record["version"] <= FOLDER_VERSION):
+        raise FolderError(
+            f"{path} is of version {shown(record['version'])}: this sb3-hopper reads versions 1 to {FOLDER_VERSION} of a "
+            "results folder's record (and records of before the field), so it neither reads nor rewrites this one; "
+            "use the sb3-hopper that made the folder"
+        )
+    if "env_id" not in record:
         raise FolderError(f"{path} is not the record of an sb3-hopper results folder (the protocol.json reproduce writes)")
     record_protocol(record, path)  # its fields are of the right types
     entries = record.get("entries", {})
@@ -198,9 +216,10 @@ def check_ours(out: Path) -> dict[str, Any] | None:
     if out.exists() and not out.is_dir():
         raise FolderError(f"--out {out} is a file: give a folder (new, empty, or a results folder of reproduce)")
     record = read_record(out)
+    check_links(out)
     if record is not None or not out.exists():
         return record
-    there = sorted(path.name for path in out.iterdir() if path.name != ".lock")
+    there = sorted(path.name for path in out.iterdir() if not LOCK_FILE.fullmatch(path.name))
     if there:
         shown = ", ".join(there[:5]) + (f" and {len(there) - 5} more" if len(there) > 5 else "")
         raise FolderError(
@@ -227,6 +246,44 @@ def check_rebuildable(out: Path) -> None:
         f"{out} is not a results folder of reproduce (no protocol.json, and no runs/ROW/seedS/result.json): "
         "nothing is written there; give the --out of a reproduce"
     )
+
+
+def check_links(out: Path) -> None:
+    """
+    Refuse a results folder whose folders lead elsewhere: ``runs/`` or ``superseded/`` that is a symbolic link, a link
+    to a folder (or to nothing) under ``runs/`` or a row folder, a link of a run folder's name (``seedS``,
+    ``.seedS.tmp``) under a row. ``reproduce``
+    writes runs into these folders and moves them aside there, and a table counts what they hold: through a link that
+    would be another folder's (a ``cp -rs`` copy's original, another results folder). Links to files are read, and
+    replaced when the folder writes its own (:func:`~sb3_hopper.common.files.write_atomically`). ``out`` itself may
+    be a link: it is the folder named.
+
+    :raises FolderError: naming the link and where it leads (nothing is written)
+    """
+
+    def leads_elsewhere(path: Path, run: bool = False) -> bool:
+        """A link to a folder, to nothing (a folder would be made through it), or with ``run`` by a run folder's name."""
+        named = run and bool(RUN_FOLDER.fullmatch(path.name) or WORK_FOLDER.fullmatch(path.name))
+        return path.is_symlink() and (named or path.is_dir() or not path.exists())
+
+    runs = out / "runs"
+    links = [path for path in (runs, out / "superseded") if path.is_symlink()]
+    rows = sorted(runs.iterdir()) if runs.is_dir() and not runs.is_symlink() else []
+    links += [row for row in rows if leads_elsewhere(row)]
+    for row in rows:
+        if row.is_dir() and not row.is_symlink():
+            links += [path for path in sorted(row.iterdir()) if leads_elsewhere(path, run=True)]
+    if links:
+        link = links[0]
+        target = os.readlink(link)
+        where = (out / link.relative_to(out).parent / target).resolve()
+        outside = "" if where.is_relative_to(out.resolve()) else ", outside the results folder"
+        more = f" (and {counted(len(links) - 1, 'more such link')})" if len(links) > 1 else ""
+        raise FolderError(
+            f"{link} is a symbolic link to {target}{outside}: a results folder's runs are written and counted in its own "
+            f"folders only, so nothing is read or written through it; put a copy of what it leads to in its place "
+            f"(cp -r) or move the link out of {out}{more}"
+        )
 
 
 def _normal(value: Any) -> Any:
@@ -380,6 +437,7 @@ def scan(out: Path, warn: Callable[[str], None] = to_stderr) -> FolderRuns:
     if not (out / "runs").is_dir():
         raise FileNotFoundError(f"{out} holds no runs (no {out / 'runs'} folder): give a results folder of reproduce")
     record = read_record(out)
+    check_links(out)
     reference = record_protocol(record) if record is not None else None
     found = FolderRuns(record)
     candidates: list[tuple[dict[str, Any], Path]] = []

@@ -1,6 +1,7 @@
 """The results table and the learning-curve figure of a ``reproduce`` folder, rebuilt from its runs alone."""
 
 import csv
+import functools
 import textwrap
 from collections.abc import Callable
 from pathlib import Path
@@ -11,6 +12,7 @@ import numpy as np
 from sb3_hopper import registry
 from sb3_hopper.callbacks.auc_eval import REPORT_AUC_SCALE, report_auc
 from sb3_hopper.common.config import ConfigError
+from sb3_hopper.common.files import write_atomically
 from sb3_hopper.configs import RunOptions
 from sb3_hopper.experiments.folder import FINAL_EVALUATIONS, KEPT, FolderRuns, read_record, scan, to_stderr
 from sb3_hopper.experiments.protocol import counted, run_dir
@@ -172,13 +174,19 @@ def _left_out(found: FolderRuns) -> list[str]:
 
 def write_table(out: Path, found: FolderRuns | None = None) -> str:
     """Write ``results.csv`` (one line a counted run) and ``table.md`` (the report's format, and the run folders left
-    out with the reason); return the markdown. ``found``: the folder's :func:`scan`, where the caller has it."""
+    out with the reason), each whole and never through a link (:func:`~sb3_hopper.common.files.write_atomically`);
+    return the markdown. ``found``: the folder's :func:`scan`, where the caller has it."""
     found = found or scan(out)
     runs = found.runs
-    with open(out / "results.csv", "w", newline="") as file:
-        writer = csv.DictWriter(file, fieldnames=RESULT_COLUMNS, extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(runs)
+
+    def write_csv(path: Path) -> None:
+        with open(path, "w", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=RESULT_COLUMNS, extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(runs)
+
+    # Each file to a temporary name, renamed over its own: a link there is replaced, never written through
+    write_atomically(out / "results.csv", write_csv)
     protocol = found.record or {}
     by_row: dict[str, list[dict[str, Any]]] = {}
     for run in runs:
@@ -213,7 +221,7 @@ def write_table(out: Path, found: FolderRuns | None = None) -> str:
             + (f"{report[0]:.0f} ± {report[1]:.0f} | {report[2]:.0f} ± {report[3]:.0f} |" if report else "- | - |")
         )
     text = "\n".join([*lines, *_left_out(found)]) + "\n"
-    (out / "table.md").write_text(text)
+    write_atomically(out / "table.md", lambda path: path.write_text(text))
     return text
 
 
@@ -244,7 +252,7 @@ def write_plot(out: Path, found: FolderRuns | None = None) -> Path:
     axes.legend(fontsize=8)
     figure.tight_layout()
     path = out / "learning_curves.png"
-    figure.savefig(path, dpi=120)
+    write_atomically(path, lambda temporary: figure.savefig(temporary, dpi=120, format="png"))
     plt.close(figure)
     return path
 
@@ -357,7 +365,7 @@ def _write_panels(
         figure.suptitle(textwrap.fill(f"{label}: {what} ({runs[0]['env']})", 160))
         figure.tight_layout()
         path = out / f"{kind}_{name}.png"
-        figure.savefig(path, dpi=100)
+        write_atomically(path, functools.partial(figure.savefig, dpi=100, format="png"))
         plt.close(figure)
         paths.append(path)
     return paths

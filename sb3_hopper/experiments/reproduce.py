@@ -20,6 +20,7 @@ import multiprocessing
 import os
 import shutil
 import signal
+import stat
 import sys
 import time
 import traceback
@@ -33,6 +34,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hopper.callbacks import checkpoint
+from sb3_hopper.common.files import own_files
 from sb3_hopper.experiments.folder import (
     MISSING_CONFIG,
     FolderError,
@@ -112,6 +114,8 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
             set_aside(out, work)
         else:  # no checkpoint (none yet, or checkpoint_freq=0): nothing to resume, as a failed try leaves it
             shutil.rmtree(work, ignore_errors=True)
+    if work.is_dir():  # resumed: its files (a cp -rs or cp -al copy's, linked to another folder's) are made its own
+        own_files(work)
     result = run(spec, work, callbacks=[CountSteps()], progress_bar=progress_bar)
     shutil.rmtree(final, ignore_errors=True)
     os.replace(work, final)  # the run appears whole, or not at all
@@ -350,16 +354,14 @@ def _in_use(out: Path, lock: IO[str]) -> ReproduceError:
 
 
 def check_writable(out: Path) -> None:
-    """What :func:`folder_lock` refuses, with nothing made: ``out`` cannot be created, or another reproduction holds it."""
+    """What :func:`folder_lock` refuses, with nothing made: ``out`` cannot be created, or another reproduction holds it
+    (a lock that is a symbolic link holds nothing here: the run replaces it)."""
     ours(out)
     lock_path = out / ".lock"
-    if lock_path.is_file():
-        with open(lock_path) as lock:
-            try:
-                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                raise _in_use(out, lock) from None
-            fcntl.flock(lock, fcntl.LOCK_UN)
+    kind = _lock_kind(lock_path)
+    if kind is not None:
+        if kind != "link":
+            _refuse_if_held(out, lock_path)
         return
     parent = out
     while not parent.exists() and parent != parent.parent:
@@ -370,20 +372,90 @@ def check_writable(out: Path) -> None:
         raise _unmade(out, PermissionError(errno.EACCES, os.strerror(errno.EACCES)))
 
 
+def _lock_kind(path: Path) -> str | None:
+    """What ``OUT/.lock`` is, its links not followed: None (absent), ``"own"`` (a file of one name), ``"shared"`` (a
+    file of other names too: a ``cp -al`` copy's), ``"link"`` (a symbolic link, or another kind of file).
+
+    :raises ReproduceError: it is a folder (a lock is a file; nothing there is replaced)
+    """
+    try:
+        info = os.lstat(path)
+    except (FileNotFoundError, NotADirectoryError):  # no folder there yet (or a file in its path: said elsewhere)
+        return None
+    if stat.S_ISDIR(info.st_mode):
+        raise ReproduceError(f"{path} is a folder: a results folder's lock is a file of that name; move the folder away")
+    if not stat.S_ISREG(info.st_mode):
+        return "link"
+    return "own" if info.st_nlink == 1 else "shared"
+
+
+def _refuse_if_held(out: Path, path: Path) -> None:
+    """A ReproduceError where a process holds the lock file ``path`` (read, not followed, never written)."""
+    with os.fdopen(os.open(path, os.O_RDONLY | os.O_NOFOLLOW), "r") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise _in_use(out, lock) from None
+        fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _lock(out: Path) -> IO[str]:
+    """
+    ``OUT/.lock`` opened and locked for this reproduction, never through a link. A lock that is a symbolic link (a
+    ``cp -rs`` copy's, or any) or a file shared with another folder (``cp -al``) is first replaced by a file of this
+    folder's own: what it leads to is never truncated or written, and a copy is never locked with its original (a
+    shared lock that a process holds is refused as in use, not replaced). The check and the replacement hold a lock
+    on the folder itself, so that two reproductions started together lock one file.
+
+    :raises ReproduceError: another reproduction holds it, or ``.lock`` is a folder
+    :raises OSError: it cannot be opened or replaced (a folder without write permission)
+    """
+    path = out / ".lock"
+    folder = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        deadline = time.monotonic() + 10.0  # held for a few system calls by a reproduction: a longer hold is another's
+        while True:  # released when the descriptor is closed, below
+            try:
+                fcntl.flock(folder, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise ReproduceError(f"{out} is locked by another process (a lock on the folder itself): wait for it "
+                                         "to end, or stop it") from None  # fmt: skip
+                time.sleep(0.05)
+        kind = _lock_kind(path)
+        if kind == "shared":
+            _refuse_if_held(out, path)
+        if kind in (None, "own"):
+            lock = os.fdopen(os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666), "r+")
+        else:  # the link, or this folder's name of the shared file, is replaced: what it leads to is untouched
+            fresh = out / f".lock.{os.getpid()}.tmp"
+            with contextlib.suppress(FileNotFoundError):
+                fresh.unlink()
+            lock = os.fdopen(os.open(fresh, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666), "r+")
+            os.replace(fresh, path)
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            error = _in_use(out, lock)
+            lock.close()
+            raise error from None
+        return lock
+    finally:
+        os.close(folder)
+
+
 @contextlib.contextmanager
 def folder_lock(out: Path) -> Iterator[None]:
     """Hold ``OUT/.lock`` while a reproduction writes to ``out``: a second one is refused (the lock goes with the
-    process that holds it, and with its workers), and so is a path that is not a results folder of ours."""
+    process that holds it, and with its workers), and so is a path that is not a results folder of ours. The lock is
+    this folder's own file (:func:`_lock`): a link there is replaced, never followed."""
     ours(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise _unmade(out, error) from None
-    with open(out / ".lock", "a+") as lock:
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise _in_use(out, lock) from None
+    with _lock(out) as lock:
         lock.seek(0)
         lock.truncate()
         lock.write(f"process {os.getpid()}, since {time.strftime('%Y-%m-%d %H:%M:%S')}\n")
