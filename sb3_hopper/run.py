@@ -23,6 +23,7 @@ import json
 import os
 import signal
 import time
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -325,14 +326,59 @@ def resumable(folder: Path, spec: RunSpec) -> tuple[Path, dict[str, Any]] | None
     """
     The run folder's last checkpoint and its record (:mod:`sb3_hopper.callbacks.checkpoint`), where it is one of this
     spec's run, made under the same spec and entry; None where the folder holds none or one of another run.
+
+    The record is taken at its files' word, not its own (:func:`~sb3_hopper.callbacks.checkpoint.inspect`, from cheap
+    reads: no model is loaded): ``timesteps`` are those its ``model.zip`` trained, ``finished`` only at the budget (a
+    record that says more is corrected, with a warning). A checkpoint that cannot be resumed from (a file missing,
+    unreadable or of another moment, an unreadable ``checkpoint.json``) comes with ``broken`` (what is wrong),
+    ``timesteps`` 0 and ``finished`` False: :func:`run` sets it aside and starts again from the last whole state.
     """
     found = checkpoint.find(folder)
-    manifest = checkpoint.read(found) if found is not None else None
-    if found is None or manifest is None:
+    if found is None:
         return None
-    if record_differences(manifest.get("spec") or {}, spec_record(spec)) or entry_differences(folder, spec):
+    manifest = checkpoint.read(found)
+    if manifest is None:
+        return found, checkpoint.broken_record("checkpoint.json is missing, unreadable or not a checkpoint's")
+    recorded = manifest.get("spec")
+    recorded = recorded if isinstance(recorded, dict) else {}  # typed garbage: no spec, of no run
+    if record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec):
         return None
-    return found, manifest
+    entry = load_spec_entry(spec)
+    budget = spec.timesteps or (entry.n_timesteps if entry is not None else None)
+    off_policy = issubclass(spec.record.algo_class, OffPolicyAlgorithm)
+    try:
+        return found, checkpoint.inspect(found, manifest, budget, spec.eval_freq, spec.eval_at_start, off_policy)
+    except checkpoint.BrokenCheckpoint as problem:
+        return found, checkpoint.broken_record(str(problem))
+
+
+def _interruption(path: Path) -> dict[str, Any] | None:
+    """What ``interrupted.json`` recorded of the stop a run resumes after (None: none); one that is not a record (cut
+    short by a kill, edited) is said so, rather than failing every rerun."""
+    if not path.is_file():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        record = None
+        reason = f"{type(error).__name__}: {error}"
+    else:
+        reason = "" if isinstance(record, dict) else f"{type(record).__name__}, not a record"
+    if reason:
+        warnings.warn(
+            f"{path} is unreadable ({reason}): the resumption records no interruption",
+            checkpoint.CheckpointWarning,
+            stacklevel=3,
+        )
+        return {"unreadable": reason}
+    return record
+
+
+def _another_run(folder: Path) -> ConfigError:
+    return ConfigError(
+        f"{folder} holds a checkpoint of another run (another spec or entry): give another folder, or remove "
+        f"{checkpoint.find(folder)} to train this one from the start"
+    )
 
 
 def run(
@@ -354,7 +400,10 @@ def run(
     folder is marked ``interrupted.json``. ``config.yml``, the models, ``interrupted.json`` and ``result.json`` are
     written whole or not at all: a write that fails (a full disk) raises an OSError naming the file and keeps the file
     of before. With ``spec.checkpoint_freq`` the run writes checkpoints into ``folder``; a run into a folder that holds
-    one of the same spec resumes from it (:func:`resumable`), and its ``result.json`` records where (``resumed``).
+    one of the same spec resumes from it (:func:`resumable`), and its ``result.json`` records where (``resumed``). A
+    checkpoint that cannot be resumed from (a file missing, unreadable, of another moment or of another run) is set aside
+    as ``checkpoint.broken-N`` (kept, with a warning naming what is wrong, and never counted as a resumption) and the
+    run goes on from the whole checkpoint before it, or from the start (the stopped run's files go with it).
 
     :param spec: what to train and how to measure it
     :param folder: the run folder (made here if it is not there, after the model is built: a bad argument leaves none
@@ -384,21 +433,39 @@ def run(
         raise ConfigError(f"checkpoint_freq={spec.checkpoint_freq!r} is invalid: expected an integer >= 0 (0: none)")
     resume = resumable(folder, spec) if folder.is_dir() else None
     if resume is None and folder.is_dir() and checkpoint.find(folder) is not None:
-        raise ConfigError(
-            f"{folder} holds a checkpoint of another run (another spec or entry): give another folder, or remove "
-            f"{checkpoint.find(folder)} to train this one from the start"
-        )
+        raise _another_run(folder)
+    aside = None
+    while resume is not None:  # the last checkpoint that loads whole; each broken one set aside (kept), then the next
+        try:
+            if "broken" in resume[1]:
+                raise checkpoint.BrokenCheckpoint(resume[1]["broken"])
+            model, env = checkpoint.restore_model(resume[0], model, env, spec.options.device, spec.seed, timesteps)
+            break
+        except checkpoint.BrokenCheckpoint as problem:
+            broken, aside = resume[0], checkpoint.set_aside(resume[0])
+            env.close()
+            entry, env, model = build(spec, verbose)  # fresh: a failed load may have seeded its envs
+            resume = resumable(folder, spec)
+            if resume is None and checkpoint.find(folder) is not None:
+                raise _another_run(folder) from None
+            warnings.warn(
+                f"{broken}: {problem}; set aside as {aside}, and the run "
+                + (f"resumes from {resume[0]}" if resume is not None else "starts again from the start"),
+                checkpoint.CheckpointWarning,
+                stacklevel=2,
+            )
+    if aside is not None and resume is None:  # from scratch: the stopped run's files go with its checkpoint
+        checkpoint.set_aside_run(folder, aside)
     resumed: list[dict[str, Any]] = []
     seconds_before = 0.0
     if resume is not None:
         saved, manifest = resume
-        model, env = checkpoint.restore_model(saved, model, env, spec.options.device, spec.seed)
         seconds_before = float(manifest.get("train_seconds", 0.0))
         stopped = folder / "interrupted.json"
         resumed = [*manifest.get("resumed", []), {
-            "timesteps": int(manifest["timesteps"]),
+            "timesteps": int(model.num_timesteps),  # its model's count (checkpoint.inspect): not the record's word
             "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "interrupted": json.loads(stopped.read_text()) if stopped.is_file() else None,
+            "interrupted": _interruption(stopped),
         }]  # fmt: skip
         checkpoint.record_resumption(saved, resumed)  # a stop before the next checkpoint resumes from this one again
         stopped.unlink(missing_ok=True)
@@ -439,11 +506,11 @@ def run(
             )
         all_callbacks += callbacks
         start = time.perf_counter()
-        # A checkpoint written at the end of learn() (a stop came in the final evaluation): the training is whole, even
-        # where a callback ended it before the budget
-        trained = resume is not None and bool(resume[1].get("finished", False))
+        # A run whose checkpoint is finished (a stop came in the final evaluation) has its budget trained: it goes
+        # straight to its final evaluation. One that a callback ended short of its budget trains the rest (its callbacks
+        # decide again): its record's word "finished" is not taken for the timesteps its model lacks
         try:
-            if timesteps > model.num_timesteps and not trained:
+            if timesteps > model.num_timesteps:
                 model.learn(
                     timesteps - model.num_timesteps,  # all of it, or what a resumed run has left
                     callback=CallbackList(all_callbacks),

@@ -442,15 +442,24 @@ def test_the_dry_run_estimates_the_steps_left_to_a_stopped_run_and_none_to_a_who
     assert f"  reinforce seed 0: resumes from its checkpoint, {600 - stopped_at} steps to go" in printed
     minutes = round((600 - stopped_at) / 1.0 / 60)  # seed 1 is done; the whole budget would be 10 min
     assert f"estimated: ~{minutes} min of training on 1 worker (evaluations come on top)" in printed
-    # A run stopped in its final evaluation (its checkpoint ends the training) needs none either
-    checkpoint_file = work / "checkpoint" / "checkpoint.json"
-    manifest = json.loads(checkpoint_file.read_text())
-    checkpoint_file.write_text(json.dumps({**manifest, "finished": True}))
+    # A run stopped in its final evaluation (its checkpoint ends the training) needs none either: a real one (a
+    # checkpoint's "finished" is not taken at its word, tests/test_checkpoint_faults.py)
+    import signal
+
+    import sb3_hopper.run as run_module
+
+    def stopped(*args, **kwargs):
+        raise run_module.Interrupted(signal.SIGTERM)
+
+    with monkeypatch.context() as patch:
+        patch.setattr(run_module, "evaluate_policy", stopped)
+        with pytest.raises(run_module.Interrupted):
+            run(run_spec("reinforce", 0, protocol), work)
+    assert json.loads((work / "checkpoint" / "checkpoint.json").read_text())["finished"] is True
     assert reproduce_module.steps_left(tmp_path, "reinforce", 0, protocol) == 0
     printed.clear()
     reproduce_module.dry_run(protocol, tmp_path, workers=1, echo=printed.append)
     assert "  reinforce seed 0: trained, its final evaluation to do" in printed
-    checkpoint_file.write_text(json.dumps(manifest))
     # A whole run left in its temporary folder needs no training
     reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
     final = tmp_path / "runs" / "reinforce" / "seed0"

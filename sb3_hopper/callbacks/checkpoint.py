@@ -18,13 +18,26 @@ then empty and an off-policy model has stored every transition so far. One more 
 that evaluation resumes into it, without training again. What a resumed run does not restore is the
 training envs' own state: they start new episodes (from the run's seed and the timestep of the checkpoint), as
 SB3's ``learn`` after ``load`` does, so a resumed run is not the same, step for step, as one never stopped.
+
+A checkpoint is not taken at its word: :func:`inspect` checks ``checkpoint.json`` against the checkpoint's files (the
+timesteps its ``model.zip`` trained, the evaluations of ``evaluation.npz``, the run's budget) and takes the files'
+word where the record says more (a run "finished" short of its budget trains the rest), and :func:`restore_model`
+checks what it loads (the seed, the hyperparameters, the replay buffer's transitions). A checkpoint with a file
+missing, unreadable or of another moment is a :class:`BrokenCheckpoint`: the run sets it aside (:func:`set_aside`,
+kept as ``checkpoint.broken-N/``) and starts again from the last whole state.
 """
 
 import copy
+import csv
 import json
+import math
 import os
+import pickle
 import shutil
 import time
+import warnings
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +58,26 @@ CHECKPOINT = "checkpoint"
 FORMAT = "sb3-hopper checkpoint"
 # Copied into the checkpoint from the run folder, and back on resuming: what the run folder held at the checkpoint
 _RUN_FILES = ("best_model.zip", "best_model_vecnormalize.pkl", "diagnostics.csv", "train_log.csv")
+# The run folder's files of a stopped run, which a run started again from scratch does not take over (set_aside_run)
+_STOPPED_RUN_FILES = (*_RUN_FILES, "evaluations.npz", "evaluations.csv", "interrupted.json", "model.zip",
+                      "vecnormalize.pkl", "result.json")  # fmt: skip
+# Hyperparameters that a checkpoint's model must share with the run it resumes (the built model's, from its entry)
+_SHARED = ("gamma", "gae_lambda", "n_steps", "n_epochs", "batch_size", "buffer_size", "learning_starts", "tau",
+           "gradient_steps", "ent_coef", "vf_coef", "max_grad_norm", "learning_rate", "critic_learning_rate",
+           "n_critic_updates", "target_update_interval", "normalize_advantage")  # fmt: skip
+# What loading a damaged file raises (a truncated zip or pickle, a file of another kind): the checkpoint is broken.
+# Not MemoryError (nor a CUDA out-of-memory error, below): the machine's, not the file's
+_UNREADABLE = (OSError, EOFError, ValueError, KeyError, IndexError, TypeError, AttributeError, RuntimeError,
+               pickle.UnpicklingError, zipfile.BadZipFile, zlib.error)  # fmt: skip
+
+
+class BrokenCheckpoint(Exception):
+    """A checkpoint that cannot be resumed from: a file missing, unreadable, or not of the same moment of the same run
+    as the others (the message names the file and what is wrong). The run sets it aside (:func:`set_aside`)."""
+
+
+class CheckpointWarning(UserWarning):
+    """A checkpoint's record corrected by its files, or a checkpoint set aside as broken."""
 
 
 def _trimmed(buffer: Any) -> bool:
@@ -95,10 +128,15 @@ def _fsynced(folder: Path) -> None:
 
 
 def find(folder: Path) -> Path | None:
-    """The run folder's last whole checkpoint (``checkpoint/``, or ``checkpoint.old/`` between the two renames), or None."""
-    for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
-        if (folder / name / "checkpoint.json").is_file():
-            return folder / name
+    """
+    The run folder's last checkpoint: ``checkpoint/`` whatever it holds (it appears whole, by a rename: one with a file
+    missing, its ``checkpoint.json`` too, was damaged since, and is found to be set aside, not trained over), else
+    ``checkpoint.old/`` (whole between the two renames of a checkpoint), or None.
+    """
+    if (folder / CHECKPOINT).is_dir():
+        return folder / CHECKPOINT
+    if (folder / f"{CHECKPOINT}.old" / "checkpoint.json").is_file():
+        return folder / f"{CHECKPOINT}.old"
     return None
 
 
@@ -123,6 +161,188 @@ def remove(folder: Path) -> None:
     """Remove the run folder's checkpoints (a finished run needs none: a replay buffer is large)."""
     for name in (CHECKPOINT, f"{CHECKPOINT}.old", f"{CHECKPOINT}.tmp"):
         shutil.rmtree(folder / name, ignore_errors=True)
+
+
+def set_aside(checkpoint: Path) -> Path:
+    """Rename a checkpoint that cannot be resumed from to ``checkpoint.broken-N`` beside it (the first N free): kept as
+    it is, never found again (:func:`find`) nor removed (:func:`remove`)."""
+    index = 1
+    while (checkpoint.parent / f"{CHECKPOINT}.broken-{index}").exists():
+        index += 1
+    target = checkpoint.parent / f"{CHECKPOINT}.broken-{index}"
+    os.rename(checkpoint, target)
+    return target
+
+
+def set_aside_run(folder: Path, aside: Path) -> None:
+    """Move the run folder's files of the stopped run (its curve, best model, logs, ``interrupted.json``) into
+    ``aside/run/`` (a checkpoint set aside): a run started again from scratch begins in a folder of its own files."""
+    for name in _STOPPED_RUN_FILES:
+        if (folder / name).is_file():
+            (aside / "run").mkdir(exist_ok=True)
+            os.replace(folder / name, aside / "run" / name)
+
+
+def _count(value: Any) -> bool:
+    """Whether ``value`` is a count: an int >= 0, not a bool."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _seconds(value: Any) -> bool:
+    """Whether ``value`` is a duration: a finite number >= 0, not a bool."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0
+
+
+def _record_problem(manifest: dict[str, Any]) -> str | None:
+    """What in a ``checkpoint.json`` is not of the type its writer gives it (typed garbage, an edit), or None."""
+    evaluation = manifest.get("evaluation", {})
+    resumed = manifest.get("resumed", [])
+    if not _count(manifest.get("timesteps")):
+        return f"timesteps={manifest.get('timesteps')!r} is no count of timesteps"
+    if not isinstance(manifest.get("finished", False), bool):
+        return f"finished={manifest.get('finished')!r} is no boolean"
+    if not _seconds(manifest.get("train_seconds", 0.0)):
+        return f"train_seconds={manifest.get('train_seconds')!r} is no duration"
+    if not (isinstance(resumed, list) and all(isinstance(entry, dict) for entry in resumed)):
+        return f"resumed={resumed!r} is no list of resumptions"
+    if not (isinstance(evaluation, dict) and _seconds(evaluation.get("eval_seconds", 0.0))):
+        return f"evaluation={evaluation!r} is no evaluation state"
+    return None
+
+
+def trained_timesteps(checkpoint: Path) -> int:
+    """
+    The timesteps that a checkpoint's model trained, read from its ``model.zip``'s ``data`` entry (JSON: no model is
+    loaded, nothing is unpickled).
+
+    :raises BrokenCheckpoint: ``model.zip`` is missing, not a zip, or records no count
+    """
+    path = checkpoint / "model.zip"
+    if not path.is_file():
+        raise BrokenCheckpoint("model.zip is missing")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error) as error:
+        raise BrokenCheckpoint(f"model.zip is unreadable ({type(error).__name__}: {error})") from None
+    steps = data.get("num_timesteps") if isinstance(data, dict) else None
+    if not _count(steps):
+        raise BrokenCheckpoint(f"model.zip records no count of timesteps ({steps!r})")
+    return int(steps)  # type: ignore[arg-type]
+
+
+def _curve_problem(arrays: dict[str, np.ndarray], trained: int, eval_freq: int, eval_at_start: bool) -> str | None:
+    """What makes a checkpoint's ``evaluation.npz`` no curve of a run of ``trained`` timesteps, or None: each multiple
+    of ``eval_freq`` up to them had its evaluation (at its first step at or past it), none is later than them."""
+    if not {"timesteps", "results", "ep_lengths"} <= set(arrays):
+        return "its arrays are not an evaluation curve's"
+    timesteps, results, lengths = arrays["timesteps"], arrays["results"], arrays["ep_lengths"]
+    if timesteps.ndim != 1 or (len(timesteps) and (results.ndim != 2 or lengths.ndim != 2)):
+        return "its arrays are not an evaluation curve's"
+    if not (len(timesteps) == len(results) == len(lengths)) or np.any(np.diff(timesteps) <= 0):
+        return "its evaluations are not one a timestep, in order"
+    last = int(timesteps[-1]) if len(timesteps) else None
+    due = trained // eval_freq * eval_freq  # the last multiple of eval_freq that the model trained to
+    if last is not None and last > trained:
+        return f"its evaluations end at {last}, past model.zip's {trained} timesteps"
+    if due > 0 and (last is None or last < due):
+        return f"its evaluations end at {last}, where model.zip's {trained} timesteps had one at {due}"
+    if eval_at_start and (last is None or int(timesteps[0]) != 0):
+        return "it has no evaluation at the start"
+    return None
+
+
+def _csv_problem(path: Path) -> str | None:
+    """What makes a checkpoint's ``diagnostics.csv`` / ``train_log.csv`` unreadable as their callbacks restore them."""
+    try:
+        with open(path, newline="") as file:
+            for row in csv.DictReader(file):
+                for key, value in row.items():
+                    if key is None or value is None:  # a row cut short, or longer than the header
+                        return "a row is cut short"
+                    if value != "":
+                        int(value) if key == "timesteps" else float(value)
+    except (OSError, ValueError, csv.Error) as error:
+        return f"{type(error).__name__}: {error}"
+    return None
+
+
+def inspect(
+    checkpoint: Path, manifest: dict[str, Any], budget: int | None, eval_freq: int, eval_at_start: bool, off_policy: bool
+) -> dict[str, Any]:
+    """
+    A checkpoint's record as its files show it, from cheap reads (the JSON of ``model.zip``, ``evaluation.npz``, the
+    CRC of ``best_model.zip``; no model is loaded): ``timesteps`` is what its model trained, ``finished`` only where
+    that is the budget; a record that says more is corrected, with a :class:`CheckpointWarning` naming the file and
+    the numbers. :func:`restore_model` checks the rest as it loads.
+
+    :param checkpoint: the checkpoint's folder
+    :param manifest: its ``checkpoint.json``
+    :param budget: the run's timesteps (None: not checked)
+    :param eval_freq: the run's timesteps between evaluations (0: none, and no ``evaluation.npz``)
+    :param eval_at_start: whether the run evaluated before training
+    :param off_policy: whether the model has a replay buffer
+    :raises BrokenCheckpoint: a file is missing, unreadable or of another moment, or the record is typed garbage
+    """
+    problem = _record_problem(manifest)
+    if problem is not None:
+        raise BrokenCheckpoint(f"checkpoint.json: {problem}")
+    trained = trained_timesteps(checkpoint)
+    record = {**manifest, "finished": bool(manifest.get("finished", False))}
+    claims = []
+    if manifest["timesteps"] != trained:
+        claims.append(f"{manifest['timesteps']} timesteps trained")
+        record["timesteps"] = trained
+    if record["finished"] and budget is not None and trained < budget:
+        claims.append("the run finished")
+        record["finished"] = False
+    if claims:
+        warnings.warn(
+            f"{checkpoint / 'checkpoint.json'} says {' and '.join(claims)}, but its model.zip has trained {trained} "
+            f"timesteps of the budget's {budget}: the run goes on from {trained}",
+            CheckpointWarning,
+            stacklevel=2,
+        )
+    if eval_freq > 0:
+        try:
+            with np.load(checkpoint / "evaluation.npz", allow_pickle=False) as loaded:
+                arrays = {name: loaded[name] for name in loaded.files}
+        except FileNotFoundError:
+            raise BrokenCheckpoint("evaluation.npz is missing") from None
+        except _UNREADABLE as error:
+            raise BrokenCheckpoint(f"evaluation.npz is unreadable ({type(error).__name__}: {error})") from None
+        problem = _curve_problem(arrays, trained, eval_freq, eval_at_start)
+        if problem is not None:
+            raise BrokenCheckpoint(f"evaluation.npz: {problem}")
+        # An evaluation with a mean above -inf saved the best model (AUCEvalCallback): the run scores it at its end
+        if any(float(np.mean(row)) > -np.inf for row in arrays["results"]):
+            if not (checkpoint / "best_model.zip").is_file():
+                raise BrokenCheckpoint("best_model.zip is missing, where evaluation.npz has evaluated")
+            try:
+                with zipfile.ZipFile(checkpoint / "best_model.zip") as archive:
+                    # A zip cut short can open as the zip inside it (policy.pth is one): an SB3 zip has its entries
+                    if not {"data", "policy.pth"} <= set(archive.namelist()):
+                        raise BrokenCheckpoint("best_model.zip is cut short or no SB3 model (no data, policy.pth)")
+                    damaged = archive.testzip()
+            except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as error:
+                raise BrokenCheckpoint(f"best_model.zip is unreadable ({type(error).__name__}: {error})") from None
+            if damaged is not None:
+                raise BrokenCheckpoint(f"best_model.zip is damaged (its {damaged} fails its CRC)")
+    for name in ("diagnostics.csv", "train_log.csv"):
+        problem = _csv_problem(checkpoint / name) if (checkpoint / name).is_file() else None
+        if problem is not None:
+            raise BrokenCheckpoint(f"{name} is unreadable ({problem})")
+    # A SAC resumed with an empty replay buffer is not the same run: its updates would sample the transitions made after
+    # the checkpoint alone, its learning_starts long past, and its table would be quoted as the report's SAC. There is
+    # no reason to go on: the checkpoint is broken, and the run starts again from the last whole state
+    if off_policy and (budget is None or trained < budget) and not (checkpoint / "replay_buffer.pkl").is_file():
+        raise BrokenCheckpoint("replay_buffer.pkl is missing: resumed with an empty buffer, the run would not be the same")
+    return record
+
+
+def broken_record(problem: str) -> dict[str, Any]:
+    """The record that :func:`sb3_hopper.run.resumable` gives a broken checkpoint: nothing trained, ``broken`` saying why."""
+    return {"timesteps": 0, "finished": False, "broken": problem}
 
 
 class RunCheckpoint(BaseCallback):
@@ -190,7 +410,9 @@ class RunCheckpoint(BaseCallback):
         shutil.rmtree(work, ignore_errors=True)
         work.mkdir(parents=True)
         model.save(work / "model.zip")
-        if isinstance(model, OffPolicyAlgorithm) and not finished:  # the finished one trains no more: no buffer
+        # The finished one trains no more: no buffer, unless a callback ended learn() short of its budget (a rerun
+        # trains the rest, inspect)
+        if isinstance(model, OffPolicyAlgorithm) and (not finished or model.num_timesteps < model._total_timesteps):
             save_buffer(model, work / "replay_buffer.pkl")
         statistics = model.get_vec_normalize_env()
         if statistics is not None:
@@ -234,23 +456,82 @@ class RunCheckpoint(BaseCallback):
         self.saved.append(int(model.num_timesteps))
 
 
-def restore_model(checkpoint: Path, model: BaseAlgorithm, env: VecEnv, device: Any, seed: int) -> tuple[BaseAlgorithm, VecEnv]:
+def restore_model(
+    checkpoint: Path, model: BaseAlgorithm, env: VecEnv, device: Any, seed: int, budget: int | None = None
+) -> tuple[BaseAlgorithm, VecEnv]:
     """
     The model and training env of a checkpoint: ``model``'s class loaded on ``env`` (its VecNormalize statistics
-    restored), with its replay buffer; its envs start new episodes, seeded from ``seed`` and the timestep.
+    restored), with its replay buffer; its envs start new episodes, seeded from ``seed`` and the timestep. What is
+    loaded is checked against the run: ``model``'s seed and hyperparameters (``model`` is the run's, built from its
+    entry), no more timesteps than ``budget`` and a rollout, a replay buffer of as many transitions as the timesteps.
 
     :return: the loaded model and its training env (a new VecNormalize where training normalizes)
+    :raises BrokenCheckpoint: a file is missing or unreadable (the message names it), or not of this run
     """
-    if isinstance(env, VecNormalize):
-        env = VecNormalize.load(str(checkpoint / "vecnormalize.pkl"), env.venv)
-    loaded = type(model).load(checkpoint / "model.zip", env=env, device=device)
-    if isinstance(loaded, OffPolicyAlgorithm) and (checkpoint / "replay_buffer.pkl").is_file():
-        loaded.load_replay_buffer(checkpoint / "replay_buffer.pkl")
-        restore_buffer(loaded.replay_buffer)  # type: ignore[arg-type]
+    normalizes = isinstance(env, VecNormalize)
+    if normalizes:
+        env = _loaded(checkpoint / "vecnormalize.pkl", lambda path: VecNormalize.load(str(path), env.venv))  # type: ignore[attr-defined]
+    loaded = _loaded(checkpoint / "model.zip", lambda path: type(model).load(path, env=env, device=device))
+    if loaded.seed != model.seed:
+        raise BrokenCheckpoint(f"model.zip is of seed {loaded.seed}, not {model.seed}: a checkpoint of another run")
+    for name in _SHARED:
+        mine, theirs = getattr(model, name, None), getattr(loaded, name, None)
+        if isinstance(mine, (bool, int, float, str)) and mine != theirs:
+            raise BrokenCheckpoint(f"model.zip has {name}={theirs!r}, this run {mine!r}: a checkpoint of another run")
+    rollout = _rollout(model)
+    if budget is not None and rollout is not None and loaded.num_timesteps >= budget + rollout:
+        raise BrokenCheckpoint(
+            f"model.zip has trained {loaded.num_timesteps} timesteps, past the budget of {budget} (and a last rollout of "
+            f"{rollout}): a checkpoint of a longer run"
+        )
+    buffer_path = checkpoint / "replay_buffer.pkl"
+    if isinstance(loaded, OffPolicyAlgorithm) and buffer_path.is_file():
+
+        def load_buffer(path: Path) -> None:
+            loaded.load_replay_buffer(path)
+            restore_buffer(loaded.replay_buffer)  # type: ignore[arg-type]
+
+        _loaded(buffer_path, load_buffer)
+        buffer = loaded.replay_buffer
+        # Each env step stored its envs' transitions in one slot; the step whose callback ended learn() stored none (SB3
+        # counts the step, then returns before storing it): a finished checkpoint's buffer may be one slot short
+        if type(buffer) is ReplayBuffer:
+            made, slots = loaded.num_timesteps // loaded.n_envs, buffer.buffer_size
+            if not any((buffer.full, buffer.pos) == (steps >= slots, steps % slots) for steps in (made, made - 1)):
+                held = slots if buffer.full else buffer.pos
+                raise BrokenCheckpoint(
+                    f"replay_buffer.pkl holds {held} transitions (of each env), where model.zip's "
+                    f"{loaded.num_timesteps} timesteps made {made}: a buffer of another moment"
+                )
+    if normalizes and (checkpoint / "best_model.zip").is_file():
+        _loaded(checkpoint / "best_model_vecnormalize.pkl", lambda path: pickle.loads(path.read_bytes()))
     # The envs start anew: the observation saved with the model is not theirs
     loaded._last_obs = None  # type: ignore[assignment]
     loaded.set_random_seed(seed + loaded.num_timesteps)
     return loaded, env
+
+
+def _loaded(path: Path, load: Any) -> Any:
+    """``load(path)``, a damaged or missing file a :class:`BrokenCheckpoint` naming it (a machine out of memory is not)."""
+    if not path.is_file():
+        raise BrokenCheckpoint(f"{path.name} is missing")
+    try:
+        return load(path)
+    except _UNREADABLE as error:
+        if "out of memory" in str(error).lower():
+            raise
+        raise BrokenCheckpoint(f"{path.name} is unreadable ({type(error).__name__}: {str(error)[:200]})") from error
+
+
+def _rollout(model: BaseAlgorithm) -> int | None:
+    """The most timesteps a last rollout adds past the budget (``learn`` ends the one it is in); None: no bound known
+    (an off-policy model that trains every few episodes)."""
+    if isinstance(model, OffPolicyAlgorithm):
+        frequency = model.train_freq
+        unit = getattr(getattr(frequency, "unit", None), "value", None)
+        return int(frequency.frequency) * model.n_envs if unit == "step" else None  # type: ignore[union-attr]
+    steps = getattr(model, "n_steps", None)
+    return int(steps) * model.n_envs if isinstance(steps, int) else None
 
 
 def restore_run(
@@ -278,10 +559,15 @@ def restore_run(
             evaluation.ep_lengths = [[int(value) for value in row] for row in arrays["ep_lengths"]]
             if "probe_observations" in arrays:
                 evaluation.best_probe = (arrays["probe_observations"], arrays["probe_actions"])
-        state = manifest.get("evaluation", {})
-        evaluation.eval_seconds = float(state.get("eval_seconds", 0.0))
-        evaluation.best_mean_reward = float(state.get("best_mean_reward", -np.inf))
-        evaluation.last_mean_reward = float(state.get("last_mean_reward", -np.inf))
+        evaluation.eval_seconds = float(manifest.get("evaluation", {}).get("eval_seconds", 0.0))
+        # The best and last means are the curve's, not the record's: a best claimed above the curve would keep the
+        # best model of before from every better one
+        means = [float(np.mean(row)) for row in evaluation.results]
+        evaluation.best_mean_reward = -np.inf
+        for mean in means:  # as AUCEvalCallback keeps it: a NaN mean is never the best
+            if mean > evaluation.best_mean_reward:
+                evaluation.best_mean_reward = mean
+        evaluation.last_mean_reward = means[-1] if means else -np.inf
         if evaluation.timesteps and evaluation.log_path is not None:
             evaluation._write(*evaluation.auc)
     if diagnostics is not None and (folder / "diagnostics.csv").is_file():
