@@ -36,7 +36,7 @@ from sb3_hopper.common.config import ConfigError, check_trusted
 from sb3_hopper.common.extras import require
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import VEC_ENVS
-from sb3_hopper.configs import RunOptions, ZooEntry, check_algo, load_entry
+from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
 from sb3_hopper.experiments.folder import check_rebuildable
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
 from sb3_hopper.experiments.ray_backend import reproduce_ray
@@ -51,8 +51,8 @@ RUN_FILES = ("model.zip", "best_model.zip", "evaluations.npz", "evaluations.csv"
 
 def _algo_name(text: str) -> str:
     try:
-        check_algo(text)
-    except ConfigError as error:
+        registry.get(text, registry.TRAIN_NAMES)
+    except ValueError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
     return text
 
@@ -149,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate,record,reproduce,table,plot,zoo}")
 
     train = commands.add_parser("train", help="train from a config entry, evaluating periodically")
-    train.add_argument("algo", type=_algo_name, metavar="ALGO", help=f"one of: {', '.join(registry.CONFIG_NAMES)}")
+    train.add_argument("algo", type=_algo_name, metavar="ALGO", help=f"one of: {', '.join(registry.TRAIN_NAMES)}")
     train.add_argument("--env", default="Hopper-v4", help="env id, the config entry (default: Hopper-v4)")
     train.add_argument("--timesteps", type=_positive_int, default=None, help="budget (default: the entry's n_timesteps)")
     train.add_argument("--seed", type=_seed, default=0, help="random seed (default: 0)")
@@ -180,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     train.add_argument("--envpool-threads", type=_positive_int, default=None, help="EnvPool's threads (default: EnvPool's)")
     train.add_argument(
-        "--sac-backend", choices=tuple(BACKENDS), default="sb3", help="engine of the SAC entries (default: sb3)"
+        "--sac-backend", choices=tuple(BACKENDS), default=None, help="engine of the SAC entries (default: sb3; NAME_sbx: sbx)"
     )
     train.add_argument(
         "--trust", type=_package, nargs="+", default=[], metavar="PACKAGE",
@@ -250,7 +250,11 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: results)")
     reproduce.add_argument("--env", default="Hopper-v4", help="env id (default: Hopper-v4)")
     reproduce.add_argument("--rows", nargs="+", default=None, help="rows to run (default: the report's six)")
-    reproduce.add_argument("--extra-rows", action="store_true", help="add SB3's A2C, PPO and TD3 with their defaults")
+    reproduce.add_argument(
+        "--extra-rows",
+        action="store_true",
+        help="add SB3's A2C, PPO and TD3 with their defaults, and DDPG with rl_zoo3's settings",
+    )
     reproduce.add_argument("--seeds", type=_seed, nargs="+", default=None, help="seeds (default: 0 1 2 3 4)")
     reproduce.add_argument("--timesteps", type=_positive_int, default=None, help="steps a run (default: 100000)")
     reproduce.add_argument("--eval-freq", type=_positive_int, default=None, help="steps between evaluations (default: 1000)")
@@ -352,16 +356,20 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         raise ConfigError(f"--envpool-threads {args.envpool_threads} needs --vec-env envpool (got --vec-env {args.vec_env})")
     if args.threads is not None:
         th.set_num_threads(args.threads)
+    # A results row of another SAC engine (NAME_sbx) trains the entry NAME on that engine
+    record, algo = registry.REGISTRY[args.algo], registry.on_engine(args.algo, "sb3").name
+    engine = args.sac_backend or record.engine
+    if record.engine != "sb3" and engine != record.engine:
+        raise ConfigError(f"--sac-backend {engine} contradicts {args.algo}, the entry {algo} on the {record.engine} "
+                          f"engine: drop --sac-backend, or train {algo}")  # fmt: skip
     spec = RunSpec(
-        algo=args.algo,
+        algo=algo,
         env_id=args.env,
         seed=args.seed,
         timesteps=args.timesteps,
         config=str(args.config) if args.config is not None else None,
         overrides=overrides,
-        options=RunOptions(
-            vec_env=args.vec_env, num_threads=args.envpool_threads, engine=args.sac_backend, device=args.device
-        ),
+        options=RunOptions(vec_env=args.vec_env, num_threads=args.envpool_threads, engine=engine, device=args.device),
         eval_freq=args.eval_freq,
         eval_episodes=args.eval_episodes,
         final_episodes=args.final_eval_episodes,

@@ -15,8 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecNormalize
 
 from sb3_hopper import registry
@@ -35,6 +37,14 @@ from sb3_hopper.common.config import (
 )
 from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.registry import Algo
+
+# rl_zoo3's exploration noise of the off-policy classes (``noise_type`` and ``noise_std``, its keys for DDPG and TD3):
+# the class of each type, made once the env's action space is known
+NOISE_TYPES: dict[str, Callable[..., ActionNoise]] = {
+    "normal": NormalActionNoise,
+    "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise,
+}
+NOISE_KEYS = ("noise_type", "noise_std")
 
 
 @dataclass(frozen=True)
@@ -82,6 +92,8 @@ class ZooEntry:
     n_timesteps: int
     policy: str
     n_envs: int
+    # The constructor arguments; and rl_zoo3's noise_type / noise_std, kept as rl_zoo3 keeps them until the env is
+    # built, where make_model makes them the model's action_noise
     hyperparams: dict[str, Any]
     normalize: dict[str, Any] | None = None
     env_wrapper: list[tuple[Any, dict[str, Any]]] = field(default_factory=list)
@@ -153,7 +165,19 @@ class ZooEntry:
         """Construct the model on the engine and device of ``options``; ``kwargs`` (seed, verbose, ...) override the entry."""
         if env is None:
             env = self.make_env(kwargs.get("seed"), options=options)
-        return self.algo_class(options)(self.policy, env, **{"device": options.device, **self.hyperparams, **kwargs})
+        hyperparams = {key: value for key, value in self.hyperparams.items() if key not in NOISE_KEYS}
+        if self.hyperparams.get("noise_type") is not None:
+            hyperparams["action_noise"] = self._action_noise(env)
+        return self.algo_class(options)(self.policy, env, **{"device": options.device, **hyperparams, **kwargs})
+
+    def _action_noise(self, env: VecEnv) -> ActionNoise:
+        """rl_zoo3's ``noise_type`` / ``noise_std`` as the action noise of ``env``'s actions (as its ``ExperimentManager``)."""
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise ConfigError(f"noise_type={self.hyperparams['noise_type']!r} needs Box actions: {self.env_id} has "
+                              f"{env.action_space}")  # fmt: skip
+        n_actions = env.action_space.shape[0]
+        noise_class = NOISE_TYPES[self.hyperparams["noise_type"]]
+        return noise_class(mean=np.zeros(n_actions), sigma=self.hyperparams["noise_std"] * np.ones(n_actions))
 
 
 def _parsed(value: Any, key: str, where: str) -> dict[str, Any]:
@@ -162,6 +186,25 @@ def _parsed(value: Any, key: str, where: str) -> dict[str, Any]:
         return parse_kwargs(value, key)
     except ConfigError as error:
         raise ConfigError(f"{where}: {error}") from None
+
+
+def _noise(entry: dict[str, Any], parameters: dict[str, Any], name: str, where: str) -> dict[str, Any]:
+    """
+    rl_zoo3's ``noise_type`` and ``noise_std``, popped from ``entry`` and checked: kept as rl_zoo3 keeps them until the
+    env is built (:meth:`ZooEntry.make_model` makes them the model's ``action_noise``), or none.
+    """
+    noise_type, noise_std = (entry.pop(key, None) for key in NOISE_KEYS)
+    if noise_type is None:
+        if noise_std is not None:  # rl_zoo3 would pass it on to the class, which takes no noise_std
+            raise ConfigError(f"{where}: noise_std={shown(noise_std)} is given without a noise_type: give both or neither")
+        return {}
+    if "action_noise" not in parameters:
+        raise ConfigError(f"{where}: noise_type={shown(noise_type)} is invalid: {name} takes no action_noise")
+    if noise_type not in NOISE_TYPES:
+        raise ConfigError(f"{where}: noise_type={shown(noise_type)} is invalid: accepted are {', '.join(NOISE_TYPES)}")
+    if isinstance(noise_std, bool) or not isinstance(noise_std, (int, float)) or not 0 < noise_std < float("inf"):
+        raise ConfigError(f"{where}: noise_std={shown(noise_std)} is invalid: expected a number > 0 with noise_type")
+    return {"noise_type": noise_type, "noise_std": noise_std}
 
 
 def load_entry(
@@ -187,7 +230,8 @@ def load_entry(
     :raises ConfigError: no entry for ``env_id`` (the error lists the entries), an unknown
         hyperparameter, a string where a number belongs, a malformed ``policy_kwargs``, a budget that is not a
         whole number >= 1, ``normalize`` arguments ``VecNormalize`` has no meaning for, an import path outside
-        ``TRUSTED_MODULES`` and ``trusted``...
+        ``TRUSTED_MODULES`` and ``trusted``, a ``noise_type`` for a class without action noise or of a type rl_zoo3
+        does not make...
     """
     cls = registry.on_engine(check_algo(algo).name, engine).algo_class
     trusted = check_trusted(trusted)
@@ -238,7 +282,7 @@ def load_entry(
     callback = _class_specs(entry.pop("callback", None), "callback", trusted)
 
     parameters = constructor_parameters(cls)
-    hyperparams: dict[str, Any] = {}
+    hyperparams: dict[str, Any] = _noise(entry, parameters, cls.__name__, where)
     for key, value in entry.items():
         if key not in parameters:
             close = difflib.get_close_matches(key, parameters, n=1)

@@ -103,10 +103,15 @@ _ENGINES = tuple(
     for algo in _REPORT + _TUNED
     if algo.family == SAC
 )  # fmt: skip
-# SB3's own algorithms with their defaults, run under the same protocol (no config entry)
-_SB3 = tuple(
-    Algo(cls.__name__.lower(), f"SB3 {cls.__name__} (its defaults)", SB3_BASELINE, cls)
-    for cls in (stable_baselines3.A2C, stable_baselines3.PPO, stable_baselines3.TD3)
+# SB3's own algorithms, run under the same protocol: A2C, PPO and TD3 with their defaults (no config entry), and DDPG
+# with rl_zoo3's hyperparameters (zoo_configs/ddpg_zoo.yml, copied from rl_zoo3's ddpg.yml), whose exploration noise
+# SB3's defaults leave out (no action noise: a deterministic actor that never explores)
+_SB3 = (
+    *(
+        Algo(cls.__name__.lower(), f"SB3 {cls.__name__} (its defaults)", SB3_BASELINE, cls)
+        for cls in (stable_baselines3.A2C, stable_baselines3.PPO, stable_baselines3.TD3)
+    ),
+    Algo("ddpg_zoo", "SB3 DDPG (rl_zoo3's hyperparameters)", SB3_BASELINE, stable_baselines3.DDPG, config="ddpg_zoo"),
 )
 
 # SB3's PPO with rl_zoo3's own hyperparameters (zoo_configs/ppo_zoo.yml, copied from rl_zoo3's ppo.yml): the
@@ -116,9 +121,13 @@ _ZOO = (Algo("ppo_zoo", "SB3 PPO (rl_zoo3's hyperparameters)", SB3_BASELINE, sta
 REGISTRY: dict[str, Algo] = {algo.name: algo for algo in _REPORT + _TUNED + _ENGINES + _SB3 + _ZOO}
 # The report's rows, in its table's order
 REPORT_NAMES = tuple(algo.name for algo in _REPORT)
-# The names with a packaged config entry of their own engine (what `sb3-hopper train` and rl_zoo3 accept)
+# The names with a packaged config entry of their own engine (what rl_zoo3 accepts)
 CONFIG_NAMES = tuple(name for name, algo in REGISTRY.items() if algo.config is not None and algo.engine == "sb3")
+# The names `sb3-hopper train` accepts: those, and each SAC record of another engine (``NAME_sbx``: the entry ``NAME``
+# on its engine), so that every results row with a config entry is a name to train
+TRAIN_NAMES = tuple(name for name, algo in REGISTRY.items() if algo.config is not None)
 TUNED_NAMES = tuple(algo.name for algo in _TUNED)
+# SB3's algorithms beside the report's rows (`reproduce --extra-rows`)
 SB3_NAMES = tuple(algo.name for algo in _SB3)
 
 

@@ -13,9 +13,12 @@ import numpy as np
 import pytest
 import yaml
 
-from sb3_hopper import OneStepActorCritic, Reinforce, cli
-from sb3_hopper.cli import RUN_FILES, main
+from sb3_hopper import OneStepActorCritic, Reinforce, cli, registry
+from sb3_hopper.cli import RUN_FILES, build_parser, main
 from sb3_hopper.zoo import INSTALL_HINT
+
+# Our on-policy entries: each has a Pendulum-v1 and a CartPole-v1 entry of a budget of seconds
+ON_POLICY = tuple(name for name in registry.TRAIN_NAMES if registry.REGISTRY[name].family == registry.POLICY_GRADIENT)
 
 
 def test_train_on_hopper_writes_every_file_and_evaluate_reads_them(tmp_path, capsys):
@@ -67,6 +70,50 @@ def test_train_and_evaluate_on_envpool(tmp_path, capsys):
     assert "over 2 episodes" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("env_id", ["Pendulum-v1", "CartPole-v1"])
+@pytest.mark.parametrize("algo", ON_POLICY)
+def test_every_on_policy_entry_trains_on_the_small_tasks(algo, env_id, tmp_path):
+    # The packaged entry as it is, on a tiny budget, evaluations and the best weights' final evaluation included
+    argv = ["train", algo, "--env", env_id, "--timesteps", "300", "--eval-freq", "150", "--eval-episodes", "1",
+            "--final-eval-episodes", "1", "--log-dir", str(tmp_path), "--verbose", "0"]  # fmt: skip
+    assert main(argv) == 0
+    run_dir = tmp_path / f"{algo}_{env_id}_seed0"
+    assert {path.name for path in run_dir.iterdir()} >= set(RUN_FILES)
+    result = json.loads((run_dir / "result.json").read_text())
+    assert result["row"] == algo and result["env"] == env_id and result["timesteps"] >= 300
+    assert result["weights"] == "best" and result["evaluations"] >= 2
+
+
+def test_every_results_row_with_an_entry_is_a_train_name(tmp_path, monkeypatch):
+    # A row of the results tables is a record's name: NAME_sbx (README's `sac_tuned_sbx`) is the entry NAME on SBX
+    rows = {name for name, algo in registry.REGISTRY.items() if algo.config is not None}
+    assert rows == set(registry.TRAIN_NAMES) > set(registry.CONFIG_NAMES)
+    specs = {}
+
+    def run(spec, run_dir, **kwargs):  # what `train` would run, by its run folder
+        specs[run_dir.name] = spec
+        return {}
+
+    monkeypatch.setattr(cli, "run", run)
+    for name in rows:
+        cli.train(build_parser().parse_args(["train", name, "--log-dir", str(tmp_path)]))
+        spec = specs[f"{name}_Hopper-v4_seed0"]
+        assert spec.record.name == name  # the run's result row (result.json's "row") is the name trained
+    spec = specs["sac_tuned_sbx_Hopper-v4_seed0"]
+    assert spec.algo == "sac_tuned" and spec.options.engine == "sbx"  # config.yml's algo and sac_backend
+
+
+def test_the_ddpg_row_trains_and_is_an_extra_row(tmp_path):
+    args = build_parser().parse_args(["reproduce", "--extra-rows"])
+    assert cli._protocol(args).rows[-4:] == ("a2c", "ppo", "td3", "ddpg_zoo")
+    argv = ["train", "ddpg_zoo", "--env", "Pendulum-v1", "--timesteps", "200", "--eval-freq", "0",
+            "--final-eval-episodes", "1", "--log-dir", str(tmp_path), "--verbose", "0",
+            "-p", "learning_starts=100", "buffer_size=1000"]  # fmt: skip
+    assert main(argv) == 0
+    config = yaml.safe_load((tmp_path / "ddpg_zoo_Pendulum-v1_seed0" / "config.yml").read_text())
+    assert config["hyperparams"]["noise_type"] == "normal" and "NormalActionNoise" in config["resolved"]["action_noise"]
+
+
 @pytest.fixture
 def cartpole_config(tmp_path):
     path = tmp_path / "cartpole.yml"
@@ -96,9 +143,10 @@ def test_ctrl_c_saves_the_model(tmp_path, cartpole_config):
     (["train", "reinforce", "--env", "Pendulum-v0"], "no entry for 'Pendulum-v0'"),
     (["train", "reinforce", "-p", "n_critic_update=3"], "unknown hyperparameter 'n_critic_update'"),
     (["train", "reinforce", "-p", "gamma=2"], "gamma=2 is out of range"),
-    (["train", "reinforce", "--n-envs", "2"], "n_envs=2"),
+    (["train", "reinforce", "-p", "vf_coef=0.5"], "unknown hyperparameter 'vf_coef' for Reinforce: the critic has its own"),
     (["evaluate", "no/such/run"], "no model at"),
     (["train", "reinforce", "--envpool-threads", "2"], "--envpool-threads 2 needs --vec-env envpool"),
+    (["train", "sac_tuned_sbx", "--sac-backend", "sb3"], "--sac-backend sb3 contradicts sac_tuned_sbx"),
 ])  # fmt: skip
 def test_errors_exit_before_training(argv, message, tmp_path, capsys):
     assert exit_code([*argv, "--log-dir", str(tmp_path)] if argv[0] == "train" else argv) == 2

@@ -6,13 +6,15 @@ from pathlib import Path
 import pytest
 import torch as th
 import yaml
-from stable_baselines3 import PPO
+from stable_baselines3 import DDPG, PPO
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
 from sb3_hopper import GAEReinforce, OneStepActorCritic, Reinforce, ReportSAC, registry
 from sb3_hopper.common.config import ConfigError, LinearSchedule, parse_kwargs
 from sb3_hopper.configs import RunOptions, config_dir, config_path, load_entry
-from sb3_hopper.registry import REGISTRY, REPORT_NAMES, SAC, TUNED_NAMES
+from sb3_hopper.registry import POLICY_GRADIENT, REGISTRY, REPORT_NAMES, SAC, SB3_BASELINE, TUNED_NAMES
 
 ALGOS = registry.CONFIG_NAMES
 REPORT_ALGOS, TUNED_ALGOS = REPORT_NAMES, TUNED_NAMES
@@ -21,20 +23,49 @@ ENTRIES = [(algo, env_id) for algo in ALGOS for env_id in yaml.safe_load(config_
 # PPO anchor, each with an entry for every task and both versions
 TASKS = ("Hopper", "Walker2d", "HalfCheetah", "Ant")
 BENCHMARK_ALGOS = ("gae_reinforce_tuned", "reinforce_tuned", "ppo_zoo")
+# The small tasks of every file, for a first run in seconds: Pendulum-v1 (Box actions) everywhere, CartPole-v1
+# (Discrete) for our on-policy classes (SAC and DDPG take Box actions only; ppo_zoo: its file says why not)
+SMALL_TASKS = ("Pendulum-v1", "CartPole-v1")
+
+
+def small_tasks(algo):
+    return {"Pendulum-v1", "CartPole-v1"} if REGISTRY[algo].family == POLICY_GRADIENT else {"Pendulum-v1"}
 
 
 def test_every_algorithm_has_a_file_with_hopper_and_other_mujoco_entries():
     for algo in REPORT_ALGOS:
         env_ids = set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text()))
         assert {"Hopper-v4", "Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "Ant-v5"} <= env_ids, algo
-    for algo in set(TUNED_ALGOS) - set(BENCHMARK_ALGOS) - {"sac_tuned"}:  # tuned on Hopper only
-        assert set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text())) == {"Hopper-v4", "Hopper-v5"}, algo
+    for algo in set(TUNED_ALGOS) - set(BENCHMARK_ALGOS) - {"sac_tuned"}:  # tuned on Hopper only (and the small tasks)
+        env_ids = set(yaml.safe_load((config_dir() / f"{algo}.yml").read_text()))
+        assert env_ids == {"Hopper-v4", "Hopper-v5", *small_tasks(algo)}, algo
 
 
-@pytest.mark.parametrize("algo", [*BENCHMARK_ALGOS, "sac_tuned"])
+@pytest.mark.parametrize("algo", ALGOS)
+def test_every_file_has_the_small_tasks_its_actions_allow(algo):
+    env_ids = set(yaml.safe_load(config_path(algo).read_text()))
+    assert env_ids & set(SMALL_TASKS) == small_tasks(algo)
+    if "CartPole-v1" not in env_ids and algo != "ppo_zoo":  # a class of Box actions only
+        with pytest.raises((ValueError, AssertionError), match=r"not supported by|only supports"):
+            REGISTRY[algo].algo_class("MlpPolicy", "CartPole-v1", buffer_size=100)
+
+
+@pytest.mark.parametrize("algo", REPORT_ALGOS)
+@pytest.mark.parametrize("env_id", SMALL_TASKS)
+def test_a_small_task_entry_is_the_report_entry_with_its_own_budget(algo, env_id):
+    data = yaml.safe_load(config_path(algo).read_text())
+    if env_id not in small_tasks(algo):
+        assert env_id not in data
+        return
+    small, hopper = dict(data[env_id]), dict(data["Hopper-v4"])
+    assert small.pop("n_timesteps") <= 50_000 < hopper.pop("n_timesteps")
+    assert small == hopper  # the report's settings: only the budget is the task's
+
+
+@pytest.mark.parametrize("algo", [*BENCHMARK_ALGOS, "sac_tuned", "ddpg_zoo"])
 def test_a_benchmark_entry_covers_every_task_and_v5_reuses_v4(algo):
     data = yaml.safe_load(config_path(algo).read_text())
-    assert set(data) == {f"{task}-{version}" for task in TASKS for version in ("v4", "v5")}
+    assert set(data) - set(SMALL_TASKS) == {f"{task}-{version}" for task in TASKS for version in ("v4", "v5")}
     for task in TASKS:
         assert data[f"{task}-v5"] == data[f"{task}-v4"], task
 
@@ -52,15 +83,43 @@ def test_a_benchmark_entry_trains_a_few_hundred_steps(algo, task):
         assert model.n_steps is None and model.env.num_envs == 1
 
 
-def test_the_ppo_anchor_is_rl_zoo3s_own_entry():
+@pytest.mark.parametrize(("algo", "cls"), [("ppo_zoo", PPO), ("ddpg_zoo", DDPG)])
+def test_an_rl_zoo3_entry_is_rl_zoo3s_own(algo, cls):
     rl_zoo3 = pytest.importorskip("rl_zoo3")
     if rl_zoo3.__version__ != "2.9.2":
-        pytest.skip(f"zoo_configs/ppo_zoo.yml copies rl_zoo3 2.9.2; installed is {rl_zoo3.__version__}")
-    theirs = yaml.safe_load((Path(rl_zoo3.__file__).parent / "hyperparams" / "ppo.yml").read_text())
-    ours = yaml.safe_load(config_path("ppo_zoo").read_text())
-    for task in TASKS:
-        assert ours[f"{task}-v4"] == theirs[f"{task}-v4"], task
-    assert REGISTRY["ppo_zoo"].algo_class is PPO
+        pytest.skip(f"zoo_configs/{algo}.yml copies rl_zoo3 2.9.2; installed is {rl_zoo3.__version__}")
+    theirs = yaml.safe_load((Path(rl_zoo3.__file__).parent / "hyperparams" / f"{cls.__name__.lower()}.yml").read_text())
+    ours = yaml.safe_load(config_path(algo).read_text())
+    for env_id in [f"{task}-v4" for task in TASKS] + ["Pendulum-v1"]:
+        assert ours[env_id] == theirs[env_id], env_id
+    assert REGISTRY[algo].algo_class is cls and REGISTRY[algo].family == SB3_BASELINE
+
+
+def test_the_ddpg_row_explores_with_rl_zoo3s_noise_and_is_an_extra_row():
+    from sb3_hopper.experiments import EXTRA_ROWS
+
+    assert EXTRA_ROWS == ("a2c", "ppo", "td3", "ddpg_zoo") and "DDPG" in REGISTRY["ddpg_zoo"].label
+    entry = load_entry("ddpg_zoo", "Hopper-v4", overrides={"buffer_size": 1000, "learning_starts": 100})
+    assert entry.hyperparams["noise_type"] == "normal" and entry.hyperparams["noise_std"] == 0.1
+    model = entry.make_model(seed=0).learn(150)
+    assert isinstance(model, DDPG) and model.num_timesteps == 150 and model.batch_size == 256
+    # rl_zoo3's noise_type / noise_std made SB3's action noise, one std an action dimension
+    assert isinstance(model.action_noise, NormalActionNoise) and list(model.action_noise._sigma) == [0.1] * 3
+    assert model.actor.mu[0].out_features == 400 and model.learning_starts == 100
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ({"noise_type": "uniform"}, r"noise_type='uniform' is invalid: accepted are normal, ornstein-uhlenbeck"),
+    ({"noise_std": -1}, r"noise_std=-1 is invalid: expected a number > 0"),
+    ({"noise_std": "0.1"}, r"noise_std='0.1' is invalid"),
+    ({"noise_type": None}, r"noise_std=0.1 is given without a noise_type"),
+])  # fmt: skip
+def test_a_bad_noise_key_fails_at_load(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_entry("ddpg_zoo", "Pendulum-v1", overrides=overrides)
+    # A class without action noise (ours, on-policy) refuses the key by name
+    with pytest.raises(ConfigError, match=r"noise_type='normal' is invalid: Reinforce takes no action_noise"):
+        load_entry("reinforce", "Pendulum-v1", overrides={"noise_type": "normal", "noise_std": 0.1})
 
 
 @pytest.mark.parametrize("algo", TUNED_ALGOS)
@@ -93,12 +152,16 @@ def test_the_tuned_sac_trains_a_few_hundred_steps_on_both_engines(engine):
 
 @pytest.mark.parametrize(("algo", "env_id"), ENTRIES)
 def test_entry_loads_and_constructs(algo, env_id):
-    entry = load_entry(algo, env_id, overrides={"buffer_size": 1000} if REGISTRY[algo].family == SAC else None)
+    off_policy = issubclass(REGISTRY[algo].algo_class, OffPolicyAlgorithm)
+    entry = load_entry(algo, env_id, overrides={"buffer_size": 1000} if off_policy else None)
     model = entry.make_model(seed=0)
     assert isinstance(model, REGISTRY[algo].algo_class)
-    # The report's budget, but for the entry tuned for 1M-step runs (docs/results/stability.md)
     assert model.env.num_envs == entry.n_envs
-    assert entry.n_timesteps == (1_000_000 if algo in ("gae_reinforce_tuned", "ppo_zoo") else 100_000)
+    if env_id in SMALL_TASKS:  # a budget of seconds (rl_zoo3's own for its PPO entry)
+        assert entry.n_timesteps <= 100_000
+        return
+    # The report's budget, but for the entry tuned for 1M-step runs (docs/results/stability.md) and rl_zoo3's
+    assert entry.n_timesteps == (1_000_000 if algo in ("gae_reinforce_tuned", "ppo_zoo", "ddpg_zoo") else 100_000)
 
 
 @pytest.mark.parametrize("algo", REPORT_ALGOS)

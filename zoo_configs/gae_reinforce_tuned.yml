@@ -69,3 +69,26 @@ HalfCheetah-v4: *tasks
 HalfCheetah-v5: *tasks
 Ant-v4: *tasks
 Ant-v5: *tasks
+
+# Small tasks, for a first run in seconds (`sb3-hopper train gae_reinforce_tuned --env Pendulum-v1`): Hopper's entry,
+# untuned there, with a budget of the task's (the learning rates decay to 0 over it). Pendulum-v1 (Box actions, bounds
+# +-2): 100k steps, about 390 updates.
+Pendulum-v1:
+  <<: *tuned
+  n_timesteps: 100000
+# CartPole-v1 (Discrete actions): 30k steps; Hopper's keys but its policy_kwargs, whose squashed Gaussian mean a
+# Discrete action space has no use for (squash_mean refuses it; log_std_init is the Gaussian's).
+CartPole-v1:
+  n_timesteps: 30000
+  policy: 'MlpPolicy'
+  n_envs: 8
+  n_steps: 32
+  normalize: true
+  normalize_advantage: true
+  max_grad_norm: 0.5
+  critic_target: 'lambda_return'
+  learning_rate: lin_1e-3
+  critic_learning_rate: lin_1e-3
+  n_critic_updates: 20
+  gamma: 0.99
+  gae_lambda: 0.95

@@ -18,3 +18,18 @@ Walker2d-v4: *report
 Walker2d-v5: *report
 Ant-v4: *report
 Ant-v5: *report
+
+# Small tasks, for a first run in seconds (`sb3-hopper train one_step_ac --env Pendulum-v1`): the report's settings,
+# untuned there, with a budget of the task's. No normalize: on Pendulum-v1 VecNormalize did not score better at 50k
+# steps (-1276.0 against -1238.4 for the best weights over 50 episodes, seed 0), so the entry stays the report's.
+# Pendulum-v1 (Box actions): 50k steps, 250 episodes (updates) of 200 steps; little is learned there (an untrained
+# policy scores about -1100 to -1300).
+Pendulum-v1:
+  <<: *report
+  n_timesteps: 50000
+# CartPole-v1 (Discrete actions): 30k steps. One update an episode learns slower than REINFORCE's 80 critic steps: the
+# deterministic policy of an untrained network keeps the pole up about 330 steps (over 50 episodes, seed 0), and
+# this entry's evaluations stay below it within 50k steps.
+CartPole-v1:
+  <<: *report
+  n_timesteps: 30000

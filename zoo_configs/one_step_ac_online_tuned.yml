@@ -19,3 +19,13 @@ Hopper-v4: &tuned
   gamma: 0.99
 
 Hopper-v5: *tuned
+
+# Small tasks, for a first run in seconds (`sb3-hopper train one_step_ac_online_tuned --env Pendulum-v1`): Hopper's
+# entry, untuned there, with a budget of the task's. Pendulum-v1 (Box actions): 100k steps, 6250 updates of 16.
+Pendulum-v1:
+  <<: *tuned
+  n_timesteps: 100000
+# CartPole-v1 (Discrete actions): 50k steps.
+CartPole-v1:
+  <<: *tuned
+  n_timesteps: 50000

@@ -22,3 +22,13 @@ Hopper-v4: &tuned
   gamma: 0.99
 
 Hopper-v5: *tuned
+
+# Small tasks, for a first run in seconds (`sb3-hopper train one_step_ac_tuned --env Pendulum-v1`): Hopper's entry,
+# untuned there, with a budget of the task's. Pendulum-v1 (Box actions): 50k steps, 250 episodes (updates).
+Pendulum-v1:
+  <<: *tuned
+  n_timesteps: 50000
+# CartPole-v1 (Discrete actions): 20k steps.
+CartPole-v1:
+  <<: *tuned
+  n_timesteps: 20000

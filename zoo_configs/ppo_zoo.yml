@@ -79,3 +79,20 @@ Ant-v4: &ant
   policy: 'MlpPolicy'
 
 Ant-v5: *ant
+
+# A small task, for a first run (`sb3-hopper train ppo_zoo --env Pendulum-v1`): rl_zoo3 2.9.2's Pendulum-v1 entry,
+# verbatim as the ones above (its own budget, 1e5 steps). No CartPole-v1: rl_zoo3's entry there schedules clip_range
+# (lin_0.2), and our loader reads a schedule for the learning rates only.
+Pendulum-v1:
+  n_envs: 4
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  n_steps: 1024
+  gae_lambda: 0.95
+  gamma: 0.9
+  n_epochs: 10
+  ent_coef: 0.0
+  learning_rate: !!float 1e-3
+  clip_range: 0.2
+  use_sde: True
+  sde_sample_freq: 4

@@ -28,3 +28,13 @@ Hopper-v4: &tuned
   gamma: 0.99
 
 Hopper-v5: *tuned
+
+# Small tasks, for a first run in seconds (`sb3-hopper train reinforce_nstep_tuned --env Pendulum-v1`): Hopper's
+# entry, untuned there, with a budget of the task's. Pendulum-v1 (Box actions): 100k steps, about 390 updates.
+Pendulum-v1:
+  <<: *tuned
+  n_timesteps: 100000
+# CartPole-v1 (Discrete actions): 30k steps.
+CartPole-v1:
+  <<: *tuned
+  n_timesteps: 30000

@@ -42,3 +42,13 @@ HalfCheetah-v4: *tasks
 HalfCheetah-v5: *tasks
 Ant-v4: *tasks
 Ant-v5: *tasks
+
+# Small tasks, for a first run in seconds (`sb3-hopper train reinforce_tuned --env Pendulum-v1`): Hopper's entry,
+# untuned there, with a budget of the task's. Pendulum-v1 (Box actions): 50k steps, 250 episodes in updates of 4.
+Pendulum-v1:
+  <<: *tuned
+  n_timesteps: 50000
+# CartPole-v1 (Discrete actions): 30k steps.
+CartPole-v1:
+  <<: *tuned
+  n_timesteps: 30000

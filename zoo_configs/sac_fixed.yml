@@ -25,3 +25,12 @@ Walker2d-v4: *report
 Walker2d-v5: *report
 Ant-v4: *report
 Ant-v5: *report
+
+# A small task, for a first run in minutes (`sb3-hopper train sac_fixed --env Pendulum-v1`): the report's settings, untuned
+# there, with a budget of the task's. Pendulum-v1 only: SAC's squashed Gaussian takes Box actions, not CartPole-v1's
+# Discrete ones. 5000 steps (rl_zoo3's SAC entry: 20000), 1000 of them random, then 50 gradient steps of 512
+# transitions every 50 steps, which cost most of the time: 17-40 steps a second on one busy core, minutes in all. The
+# policy swings the pendulum up within them (sac_auto, seed 0: -167 +- 92 over 50 episodes; untrained about -1250).
+Pendulum-v1:
+  <<: *report
+  n_timesteps: 5000

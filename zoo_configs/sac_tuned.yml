@@ -46,3 +46,12 @@ Walker2d-v4: *tuned
 Walker2d-v5: *tuned
 Ant-v4: *tuned
 Ant-v5: *tuned
+
+# A small task, for a first run in minutes (`sb3-hopper train sac_tuned --env Pendulum-v1`): Hopper's entry, untuned
+# there, with a budget of the task's and the report's 1000 random steps (its 10,000 would be twice the budget).
+# Pendulum-v1 only: SAC's squashed Gaussian takes Box actions, not CartPole-v1's Discrete ones.
+Pendulum-v1:
+  <<: *tuned
+  n_timesteps: 5000
+  start_steps: 1000
+  learning_starts: 1000

@@ -25,7 +25,7 @@ ENV_ID = "Hopper-v4"
 
 # The rows one can run: every record of the registry on its default engine (SAC on SBX: Protocol.sac_backend)
 ROWS = tuple(name for name, algo in registry.REGISTRY.items() if algo.engine == "sb3")
-# SB3's A2C, PPO and TD3 with their defaults (--extra-rows)
+# SB3's A2C, PPO and TD3 with their defaults, and DDPG with rl_zoo3's settings (--extra-rows)
 EXTRA_ROWS = registry.SB3_NAMES
 
 
