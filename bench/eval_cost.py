@@ -25,7 +25,7 @@ import torch as th
 from scipy import stats
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from sb3_hopper.common.config import load_entry
+from sb3_hopper.configs import load_entry
 
 ENTRY, ENV_ID = "gae_reinforce_tuned", "Hopper-v4"
 COUNTS = (1, 5, 10, 20)

@@ -32,19 +32,21 @@ def _modules() -> dict[str, Path]:
     }
 
 
-def _nodes(node: ast.AST):
-    """Every node under ``node``, less the blocks of ``if TYPE_CHECKING:`` (annotations only, never run)."""
+def _nodes(node: ast.AST, type_checking: bool = False):
+    """Every node under ``node``, less the blocks of ``if TYPE_CHECKING:`` (annotations only, never run) unless
+    ``type_checking``."""
     for child in ast.iter_child_nodes(node):
-        if isinstance(child, ast.If) and isinstance(child.test, ast.Name) and child.test.id == "TYPE_CHECKING":
+        type_only = isinstance(child, ast.If) and isinstance(child.test, ast.Name) and child.test.id == "TYPE_CHECKING"
+        if type_only and not type_checking:
             continue
         yield child
-        yield from _nodes(child)
+        yield from _nodes(child, type_checking)
 
 
-def _imports(path: Path) -> set[str]:
-    """The sb3_hopper modules a file imports, at any depth of its code."""
+def _imports(path: Path, type_checking: bool = False) -> set[str]:
+    """The sb3_hopper modules a file imports, at any depth of its code (and for annotations, with ``type_checking``)."""
     found = set()
-    for node in _nodes(ast.parse(path.read_text())):
+    for node in _nodes(ast.parse(path.read_text()), type_checking):
         if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("sb3_hopper"):
             found.add(node.module)
             found.update(f"{node.module}.{alias.name}" for alias in node.names)
@@ -72,8 +74,10 @@ def test_common_imports_no_algorithm():
 
 
 def test_no_import_cycle():
+    """Not even through the imports of annotations (``if TYPE_CHECKING:``): a cycle there is one module's types
+    leaning on the module that leans on it."""
     modules = _modules()
-    graph = {module: sorted(_imports(path) & set(modules) - {module}) for module, path in modules.items()}
+    graph = {module: sorted(_imports(path, type_checking=True) & set(modules) - {module}) for module, path in modules.items()}
 
     def visit(module: str, stack: tuple[str, ...]) -> None:
         assert module not in stack, f"import cycle: {' -> '.join((*stack, module))}"
@@ -93,3 +97,9 @@ def test_no_name_string_dispatch_outside_the_registry():
             continue
         text = path.read_text()
         assert not [pattern for pattern in patterns if pattern in text], module
+
+
+def test_no_module_imports_by_name_at_run_time():
+    """An sb3_hopper module named in a string (importlib) escapes the layering checks above: none is."""
+    for module, path in _modules().items():
+        assert 'import_module("sb3_hopper' not in path.read_text(), module

@@ -294,15 +294,6 @@ def test_tuned_reinforce_is_monte_carlo_on_complete_episodes():
     assert REGISTRY["reinforce_nstep_tuned"].report is None  # not set beside the report's REINFORCE
 
 
-def test_moved_names_still_reachable_from_common_config():
-    from sb3_hopper.common import config
-
-    with pytest.warns(DeprecationWarning, match="sb3_hopper.configs.load_entry"):
-        assert config.load_entry is load_entry
-    with pytest.raises(AttributeError):
-        config.no_such_name  # noqa: B018
-
-
 @pytest.mark.parametrize(("value", "message"), [
     ("{os.system: {command: 'touch PWNED'}}", r"'os.system' is not from a trusted package"),
     ("builtins.eval", r"'builtins.eval' is not from a trusted package"),

@@ -8,16 +8,13 @@ classes by their import path (``module.Class``), as in rl_zoo3: a module is impo
 trusted module (``TRUSTED_MODULES``: the wrapper and callback modules of gymnasium, SB3, sb3_contrib, rl_zoo3 and
 ours) or a package the user names (``--trust``), and a class only if it is of the key's kind (``CLASS_KINDS``),
 checked before anything is built.
-Reading an entry of a named algorithm is :func:`sb3_hopper.configs.load_entry` (it knows the algorithms);
-``load_entry``, ``ZooEntry``, ``config_path`` and ``config_dir`` are still reachable from here, with a
-DeprecationWarning.
+Reading an entry of a named algorithm is :func:`sb3_hopper.configs.load_entry` (it knows the algorithms).
 """
 
 import ast
 import importlib
 import inspect
 import math
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -438,14 +435,3 @@ def read_config(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"config file {name} must map env ids to hyperparameters")
     return data
-
-
-# Names that moved up to sb3_hopper.configs (they know the algorithms): reachable here as before
-_MOVED = ("load_entry", "ZooEntry", "config_path", "config_dir", "check_algo")
-
-
-def __getattr__(name: str) -> Any:
-    if name in _MOVED:
-        warnings.warn(f"sb3_hopper.common.config.{name} moved to sb3_hopper.configs.{name}", DeprecationWarning, stacklevel=2)
-        return getattr(importlib.import_module("sb3_hopper.configs"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

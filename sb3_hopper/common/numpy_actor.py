@@ -1,19 +1,16 @@
 """The rollout's actor in NumPy: the stock Gaussian MLP actor of a ``PGActorCriticPolicy`` on views of its parameters."""
 
 from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 from torch import nn
 from torch.nn.modules import module as module_hooks
-
-if TYPE_CHECKING:
-    from sb3_hopper.common.policies import PGActorCriticPolicy
 
 
 def _relu(x: np.ndarray) -> np.ndarray:
@@ -46,9 +43,7 @@ def without_hooks(modules: Iterable[nn.Module], params: Iterable[th.Tensor]) -> 
     for module in modules:
         if module._forward_hooks or module._forward_pre_hooks or module._backward_hooks or module._backward_pre_hooks:
             return False
-    return all(
-        param.requires_grad and not param._backward_hooks and not param._post_accumulate_grad_hooks for param in params
-    )
+    return all(param.requires_grad and not param._backward_hooks and not param._post_accumulate_grad_hooks for param in params)
 
 
 def overridden(obj: object, base: type, names: Iterable[str]) -> list[str]:
@@ -56,7 +51,7 @@ def overridden(obj: object, base: type, names: Iterable[str]) -> list[str]:
     return [name for name in names if getattr(type(obj), name, None) is not getattr(base, name, None)]
 
 
-def observations_as_features(policy: "PGActorCriticPolicy") -> bool:
+def observations_as_features(policy: ActorCriticPolicy) -> bool:  # a PGActorCriticPolicy (no import: it imports this)
     """
     Whether SB3's preprocessing of the policy's observations is a cast to float32 (a Box that is not an image to be
     divided by 255), as the NumPy paths compute it: Discrete and MultiDiscrete observations are one-hot encoded,
@@ -67,7 +62,7 @@ def observations_as_features(policy: "PGActorCriticPolicy") -> bool:
     )
 
 
-def _stock_features(policy: "PGActorCriticPolicy") -> bool:
+def _stock_features(policy: ActorCriticPolicy) -> bool:
     """Whether the actor's features are the flattened observation cast to float32, as NumPy computes them."""
     extractor = policy.pi_features_extractor
     return (
@@ -79,7 +74,7 @@ def _stock_features(policy: "PGActorCriticPolicy") -> bool:
     )
 
 
-def _stock_layers(policy: "PGActorCriticPolicy") -> bool:
+def _stock_layers(policy: ActorCriticPolicy) -> bool:
     """Whether the actor's latent and heads are the stock modules (exact types: a subclass may change ``forward``)."""
     extractor = policy.mlp_extractor
     heads = [policy.action_net] + ([policy.log_std_net] if policy.state_dependent_std else [])
@@ -122,7 +117,7 @@ class NumpyGaussianActor:
         self._mean_bounds = mean_bounds  # (center, half range) of a squashed mean
 
     @classmethod
-    def build(cls, policy: "PGActorCriticPolicy") -> "NumpyGaussianActor | None":
+    def build(cls, policy: ActorCriticPolicy) -> "NumpyGaussianActor | None":
         """
         The NumPy actor of this policy, or None where it would not provably compute the policy's own actions:
         a Gaussian on the CPU over a flattened Box observation, with the stock features extractor, MLP
@@ -152,22 +147,21 @@ class NumpyGaussianActor:
             action_net = policy.action_net
             assert isinstance(action_net, nn.Linear)  # checked by _stock_layers
             mean = (view(action_net.weight).T, view(action_net.bias))
+            log_std_net = getattr(policy, "log_std_net", None)  # a PGActorCriticPolicy's state-dependent std head
             if policy.state_dependent_std:
-                log_std: tuple[np.ndarray, np.ndarray] | np.ndarray = (
-                    view(policy.log_std_net.weight).T,
-                    view(policy.log_std_net.bias),
-                )
+                assert isinstance(log_std_net, nn.Linear)  # checked by _stock_layers
+                log_std: tuple[np.ndarray, np.ndarray] | np.ndarray = (view(log_std_net.weight).T, view(log_std_net.bias))
             else:
                 log_std = view(policy.log_std)
         except TypeError:  # a layer without bias, or not float32
             return None
         mean_bounds = None
         if policy.squash_mean:
-            mean_bounds = (policy.mean_center.numpy(), policy.mean_scale.numpy())
+            mean_bounds = (policy.mean_center.numpy(), policy.mean_scale.numpy())  # type: ignore[operator]
         actor = cls(params, layers, mean, log_std, policy._log_std_bounds, policy.action_space.shape, mean_bounds)  # type: ignore[arg-type]
         actor._modules = [*policy.pi_features_extractor.modules(), *policy.mlp_extractor.policy_net.modules(), action_net]
-        if policy.state_dependent_std:
-            actor._modules.append(policy.log_std_net)
+        if isinstance(log_std_net, nn.Linear) and policy.state_dependent_std:
+            actor._modules.append(log_std_net)
         return actor if actor.valid() else None
 
     def valid(self) -> bool:
