@@ -84,21 +84,22 @@ def test_the_table_names_the_libraries_and_the_runs_made_with_another_release(tm
     reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
     line = next(line for line in write_table(tmp_path).splitlines() if line.startswith("Libraries of the runs: "))
     versions = json.loads((tmp_path / "runs" / "reinforce" / "seed0" / "result.json").read_text())["versions"]
-    assert f"mujoco {versions['mujoco']}" in line and f"torch {versions['torch']}" in line and "differ" not in line
+    assert f"mujoco {versions['mujoco']}" in line and f"torch {versions['torch']}" in line and "by run" not in line
     # Seed 1 made with another MuJoCo: still counted (the protocol is the same), and the table says which run had which
     path = tmp_path / "runs" / "reinforce" / "seed1" / "result.json"
     result = json.loads(path.read_text())
     result["versions"]["mujoco"] = "0.0.1"
     path.write_text(json.dumps(result))
     table = write_table(tmp_path)
-    assert f"The runs differ in mujoco: {versions['mujoco']} (reinforce seed 0); 0.0.1 (reinforce seed 1)." in table
-    shared = table.split("Libraries of the runs: ")[1].split(". The runs differ")[0]
+    assert "| mujoco | runs (row seeds) |" in table
+    assert f"| {versions['mujoco']} | reinforce 0 |" in table and "| 0.0.1 | reinforce 1 |" in table
+    shared = table.split("Libraries of the runs: ")[1].split("; by run:")[0]
     assert "mujoco" not in shared and f"torch {versions['torch']}" in shared  # not among those all runs share
     # A library one run records and the other not (another engine's): not passed off as shared
     result["versions"]["jax"] = "0.0.2"
     path.write_text(json.dumps(result))
     table = write_table(tmp_path)
-    assert "The runs differ in jax: not recorded (reinforce seed 0); 0.0.2 (reinforce seed 1)." in table
+    assert f"| not recorded | {versions['mujoco']} | reinforce 0 |" in table and "| 0.0.2 | 0.0.1 | reinforce 1 |" in table
     assert "| REINFORCE without GAE | 2 |" in table
 
 

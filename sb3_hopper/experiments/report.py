@@ -2,6 +2,7 @@
 
 import csv
 import functools
+import io
 import textwrap
 from collections.abc import Callable
 from pathlib import Path
@@ -142,27 +143,61 @@ def _header(found: FolderRuns, runs: list[dict[str, Any]]) -> list[str]:
 
 def _libraries(runs: list[dict[str, Any]]) -> list[str]:
     """
-    The line of a table that names the library versions its runs were made with (each run's ``versions``), and, for a
-    library whose version differs between runs, which runs had which: a MuJoCo or torch release can change the numbers
-    a seed gives, so a row averaged over two of them says so rather than passing for one (a library some runs do not
-    record, another engine's say, is "not recorded" for them). No line where no run records its versions.
+    The lines of a table that name the library versions its runs were made with (each run's ``versions``). Where all
+    runs record one set, one line names it. Otherwise the line names the versions that every run recording its
+    versions shares, and a small table gives the others, a row a set of versions (runs that record none are a set of
+    their own, "not recorded"), with the runs of each (:func:`_runs_named`): a MuJoCo or torch release can change the
+    numbers a seed gives, so a row averaged over two of them says so rather than passing for one. No line where no run
+    records its versions.
     """
-    libraries = sorted({library for run in runs for library in (run.get("versions") or {})})
-    if not libraries:
-        return []
-    seen: dict[str, dict[str, list[str]]] = {}  # library -> version -> the runs ("row seed S")
+    groups: dict[tuple[tuple[str, str], ...] | None, list[dict[str, Any]]] = {}  # a set of versions -> its runs
     for run in runs:
-        recorded = run.get("versions") or {}
-        for library in libraries:  # one a run does not record (another engine's, or a run of before): "not recorded"
-            version = str(recorded[library]) if library in recorded else "not recorded"
-            seen.setdefault(library, {}).setdefault(version, []).append(f"{run['row']} seed {run['seed']}")
-    same = [f"{library} {next(iter(versions))}" for library, versions in sorted(seen.items()) if len(versions) == 1]
-    line = "Libraries of the runs: " + (", ".join(same) if same else "-") + "."
-    for library, versions in sorted(seen.items()):
-        if len(versions) > 1:
-            made = "; ".join(f"{version} ({', '.join(names)})" for version, names in versions.items())
-            line += f" The runs differ in {library}: {made}."
-    return [line, ""]
+        recorded = run.get("versions")
+        recorded = recorded if isinstance(recorded, dict) else {}  # a run of before the record: none
+        versions = tuple(sorted((str(library), str(version)) for library, version in recorded.items())) or None
+        groups.setdefault(versions, []).append(run)
+    sets = [dict(versions) for versions in groups if versions is not None]
+    if not sets:
+        return []
+    if len(groups) == 1:
+        return [
+            "Libraries of the runs: " + ", ".join(f"{library} {version}" for library, version in sets[0].items()) + ".",
+            "",
+        ]
+    libraries = sorted({library for versions in sets for library in versions})
+    shared = [library for library in libraries if all(versions.get(library) == sets[0].get(library) for versions in sets)]
+    differ = [library for library in libraries if library not in shared]
+    whose = "the runs that record them" if None in groups else "the runs"
+    named = ", ".join(f"{library} {sets[0][library]}" for library in shared)
+    lead = f"Libraries of {whose}: {named}; by run:" if shared else f"Libraries of {whose}, by run:"
+    columns = differ or ["versions"]
+    lines = [lead, "", f"| {' | '.join(columns)} | runs (row seeds) |", "|---" * (len(columns) + 1) + "|"]
+    for versions, group in sorted(groups.items(), key=lambda item: item[0] is None):  # "not recorded" last
+        if versions is None:
+            cells = ["not recorded"] * len(columns)
+        elif differ:  # a library a set lacks (another engine's): "not recorded" there
+            cells = [dict(versions).get(library, "not recorded") for library in differ]
+        else:
+            cells = ["as above"]
+        lines.append(f"| {' | '.join(cells)} | {_runs_named(group)} |")
+    return [*lines, ""]
+
+
+def _runs_named(runs: list[dict[str, Any]]) -> str:
+    """Runs named compactly, a row at a time with its seeds in ranges: ``gae_reinforce 0-4; reinforce 0, 2-3``."""
+    seeds: dict[str, list[int]] = {}
+    for run in runs:
+        seeds.setdefault(run["row"], []).append(run["seed"])
+    named = []
+    for row, row_seeds in seeds.items():
+        ranges: list[list[int]] = []
+        for seed in sorted(row_seeds):
+            if ranges and seed == ranges[-1][-1] + 1:
+                ranges[-1].append(seed)
+            else:
+                ranges.append([seed])
+        named.append(f"{row} " + ", ".join(str(r[0]) if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in ranges))
+    return "; ".join(named)
 
 
 def _left_out(found: FolderRuns) -> list[str]:
@@ -172,21 +207,19 @@ def _left_out(found: FolderRuns) -> list[str]:
     return ["", "## Not counted", "", *(f"- `{name}`: {why}" for name, why in found.left_out)]
 
 
-def write_table(out: Path, found: FolderRuns | None = None) -> str:
-    """Write ``results.csv`` (one line a counted run) and ``table.md`` (the report's format, and the run folders left
-    out with the reason), each whole and never through a link (:func:`~sb3_hopper.common.files.write_atomically`);
-    return the markdown. ``found``: the folder's :func:`scan`, where the caller has it."""
-    found = found or scan(out)
+def results_csv(runs: list[dict[str, Any]]) -> str:
+    """The text of ``results.csv``: a line a counted run, the columns of :data:`RESULT_COLUMNS` (CSV's line ends)."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=RESULT_COLUMNS, extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(runs)
+    return buffer.getvalue()
+
+
+def table_markdown(out: Path, found: FolderRuns) -> str:
+    """The text of ``table.md`` (the report's format, and the run folders left out with the reason) of the runs
+    ``found`` in ``out`` (:func:`scan`); nothing is written."""
     runs = found.runs
-
-    def write_csv(path: Path) -> None:
-        with open(path, "w", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=RESULT_COLUMNS, extrasaction="ignore")
-            writer.writeheader()
-            writer.writerows(runs)
-
-    # Each file to a temporary name, renamed over its own: a link there is replaced, never written through
-    write_atomically(out / "results.csv", write_csv)
     protocol = found.record or {}
     by_row: dict[str, list[dict[str, Any]]] = {}
     for run in runs:
@@ -220,7 +253,17 @@ def write_table(out: Path, found: FolderRuns | None = None) -> str:
             f"{f'{np.mean(final):.0f} ± {np.std(final):.0f}' if final else '-'} | {kept}/{len(row_runs)} | "
             + (f"{report[0]:.0f} ± {report[1]:.0f} | {report[2]:.0f} ± {report[3]:.0f} |" if report else "- | - |")
         )
-    text = "\n".join([*lines, *_left_out(found)]) + "\n"
+    return "\n".join([*lines, *_left_out(found)]) + "\n"
+
+
+def write_table(out: Path, found: FolderRuns | None = None) -> str:
+    """Write ``results.csv`` (:func:`results_csv`) and ``table.md`` (:func:`table_markdown`), each whole and never
+    through a link (:func:`~sb3_hopper.common.files.write_atomically`); return the markdown. ``found``: the folder's
+    :func:`scan`, where the caller has it."""
+    found = found or scan(out)
+    rows, text = results_csv(found.runs), table_markdown(out, found)
+    # Each file to a temporary name, renamed over its own: a link there is replaced, never written through
+    write_atomically(out / "results.csv", lambda path: path.write_text(rows, newline=""))
     write_atomically(out / "table.md", lambda path: path.write_text(text))
     return text
 
