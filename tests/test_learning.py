@@ -50,3 +50,14 @@ def test_learns_continuous_target(name):
 def test_online_one_step_actor_critic_learns_cartpole():
     untrained, trained = score(OneStepActorCritic, dict(learning_rate=1e-3, online=True), gym.make("CartPole-v1"), 20_000)
     assert untrained < 200.0 <= trained
+
+
+@pytest.mark.parametrize("name", TARGET)
+def test_learns_continuous_target_on_four_envs(name):
+    """SB3's first example's shape, make_vec_env(..., n_envs=4): episode mode updates on the 4 envs' complete
+    episodes (4 an update, as they end together), online on the batch of their transitions."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    cls, kwargs, budget, threshold = TARGET[name]
+    untrained, trained = score(cls, kwargs, make_vec_env(TargetEnv, n_envs=4, seed=0), 2 * budget)
+    assert untrained < threshold <= trained
