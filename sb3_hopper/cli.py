@@ -197,6 +197,11 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions instead of the deterministic policy")
     evaluate.add_argument("--device", type=_device, default="cpu", help="torch device (default: cpu)")
     evaluate.add_argument(
+        "--raw-observations", action="store_true",
+        help="score a run that normalizes its observations on raw ones, on purpose (without its VecNormalize "
+        "statistics, which are needed otherwise: a missing statistics file is an error); said in a warning",
+    )  # fmt: skip
+    evaluate.add_argument(
         "--trust", type=_package, nargs="+", default=[], metavar="PACKAGE",
         help="as train's --trust: the packages the run's env_wrapper / callback need (never read from the run folder)",
     )  # fmt: skip
@@ -238,11 +243,14 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--height", type=_positive_int, default=240, help="frame height in pixels (default: 240)")
     record.add_argument("--seed", type=_seed, default=0, help="env seed (default: 0)")
     record.add_argument(
-        "--camera", default="track",
-        help="the model's camera to render from (default: track, the camera of gymnasium's MuJoCo locomotion models "
-        "that follows the body; gymnasium's own default is a free camera that stays where the episode starts); free: "
-        "that free camera",
+        "--camera", default=None,
+        help="the model's camera to render from, by name (default: track, the camera of gymnasium's MuJoCo locomotion "
+        "models that follows the body, where the model has it, else free); free: gymnasium's own default, a free "
+        "camera that stays where the episode starts. A name the model has not is an error",
     )  # fmt: skip
+    record.add_argument(
+        "--raw-observations", action="store_true", help="as evaluate's: render and score on raw observations, on purpose"
+    )
     record.add_argument("--device", type=_device, default="cpu", help="torch device (default: cpu)")
     record.add_argument("--trust", type=_package, nargs="+", default=[], metavar="PACKAGE", help="as evaluate's --trust")
 
@@ -302,6 +310,19 @@ def build_parser() -> argparse.ArgumentParser:
     zoo.add_argument("zoo_command", choices=["train", "enjoy"], help="the rl_zoo3 script")
     zoo.add_argument("zoo_args", nargs=argparse.REMAINDER, help="its arguments, passed through")
     return parser
+
+
+# The namespace separator of an env id (gymnasium's `phys2d/CartPole-v1`) in a run folder's name: "/" would make the
+# name a path of two folders. "+" is in no env id (gymnasium's ENV_ID_RE takes word characters, ":", "-" and "." only),
+# so `reinforce_phys2d+CartPole-v1_seed0` is the name of that id alone, and no two ids share one (`phys2d-CartPole-v1`
+# or `phys2d__CartPole-v1` are env ids of their own). The name is a label: `evaluate` and `record` read the env id
+# from the run's config.yml, never from the folder's name
+NAMESPACE_IN_NAMES = "+"
+
+
+def run_name(algo: str, env_id: str, seed: int) -> str:
+    """The name of `train`'s run folder: ``ALGO_ENV_seedS``, a namespaced env id's "/" as :data:`NAMESPACE_IN_NAMES`."""
+    return f"{algo}_{env_id.replace('/', NAMESPACE_IN_NAMES)}_seed{seed}"
 
 
 def _new_run_dir(log_dir: Path, name: str) -> Path:
@@ -378,7 +399,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         diagnostics_freq=args.diagnostics_freq,
         trusted=tuple(args.trust),
     )
-    run_dir = args.run_dir = _new_run_dir(args.log_dir, f"{args.algo}_{args.env}_seed{args.seed}")
+    run_dir = args.run_dir = _new_run_dir(args.log_dir, run_name(args.algo, args.env, args.seed))
     formats = ["stdout", "csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
     progress_bar = use_progress_bar(sys.stdout, hidden=args.no_progress_bar)
     log_formats = formats if args.verbose > 0 else formats[1:]
@@ -437,11 +458,51 @@ def _statistics(model_path: Path) -> Path:
     return model_path.parent / name
 
 
-def _frozen_env(entry: ZooEntry, options: RunOptions, statistics: Path, seed: int) -> VecEnv:
-    """One evaluation env of ``entry``: ``VecNormalize`` with the saved ``statistics`` where that file exists, frozen."""
-    if statistics.is_file():
-        raw = entry.make_env(seed, n_envs=1, normalize=False, options=options)
-        normalized = VecNormalize.load(str(statistics), raw)
+def _normalizes(entry: ZooEntry) -> bool:
+    """Whether the run of ``entry`` normalizes its observations (its ``normalize``, as its config.yml records it): its
+    models then act on observations normalised by the VecNormalize statistics saved beside them."""
+    return entry.normalize is not None and bool(entry.normalize.get("norm_obs", True))
+
+
+def _check_statistics(command: str, entry: ZooEntry, model_path: Path, statistics: Path, raw_observations: bool) -> bool:
+    """
+    Check that the model ``model_path`` of a run that normalizes its observations has its ``statistics``: scored or
+    rendered without them, it would act on raw observations and get another return than its own, without a word. With
+    ``raw_observations`` (``--raw-observations``) that is asked for on purpose: a warning line on stderr says so. A run
+    that does not normalize needs no statistics.
+
+    :return: whether the model is scored on raw observations that its run normalizes
+    :raises ConfigError: the statistics file is missing (one line naming it and its model)
+    """
+    if not _normalizes(entry):
+        return False
+    if raw_observations:
+        done = "rendered and scored" if command == "record" else "scored"
+        _tell(
+            f"sb3-hopper {command}: warning: --raw-observations: {model_path} is {done} on raw observations, not on "
+            f"those normalised by the VecNormalize statistics it was trained with ({statistics}): not the run's score"
+        )
+        return True
+    if not statistics.is_file():
+        raise ConfigError(
+            f"{str(statistics)!r} is missing: it holds the VecNormalize statistics of {str(model_path)!r}, whose run "
+            "normalizes its observations (config.yml: normalize), and without them the model would be scored on raw "
+            "observations, not its own: put the file back, or give --raw-observations to score it so on purpose"
+        )
+    return False
+
+
+def _frozen_env(entry: ZooEntry, options: RunOptions, statistics: Path, seed: int, raw: bool = False) -> VecEnv:
+    """
+    One evaluation env of ``entry``: where the run normalizes, ``VecNormalize`` with the saved ``statistics`` (checked
+    by :func:`_check_statistics`), frozen; ``raw``: without ``VecNormalize``, the observations as the env gives them.
+    A statistics file beside a run that does not normalize is not read: its config.yml is the record.
+    """
+    if raw:
+        return entry.make_env(seed, n_envs=1, normalize=False, options=options)
+    if entry.normalize is not None and statistics.is_file():
+        raw_env = entry.make_env(seed, n_envs=1, normalize=False, options=options)
+        normalized = VecNormalize.load(str(statistics), raw_env)
         normalized.training, normalized.norm_reward = False, False
         return normalized
     return entry.make_env(seed, n_envs=1, training=False, options=options)
@@ -450,10 +511,12 @@ def _frozen_env(entry: ZooEntry, options: RunOptions, statistics: Path, seed: in
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """``sb3-hopper evaluate``: mean and std of the return of a saved model, per seed and overall."""
     model, entry, options, run_dir = _load_run(args.path, args.device, args.trust)
-    statistics = _statistics(args.path if args.path.suffix == ".zip" else run_dir / "model.zip")
+    model_path = args.path if args.path.suffix == ".zip" else run_dir / "model.zip"
+    statistics = _statistics(model_path)
+    raw = _check_statistics("evaluate", entry, model_path, statistics, args.raw_observations)
     per_seed = {}
     for seed in args.seeds:
-        env = _frozen_env(entry, options, statistics, seed)
+        env = _frozen_env(entry, options, statistics, seed, raw=args.raw_observations)
         per_seed[seed] = _evaluate(model, env, args.episodes, deterministic=not args.stochastic)
     rewards = [reward for seed_rewards in per_seed.values() for reward in seed_rewards]
     return {
@@ -464,14 +527,22 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
         "mean_reward": float(np.mean(rewards)),
         "std_reward": float(np.std(rewards)),
         "per_seed": {seed: (float(np.mean(values)), float(np.std(values))) for seed, values in per_seed.items()},
+        "raw_observations": raw,
     }
+
+
+def _missing_folders(folder: Path) -> list[Path]:
+    """The folders of ``folder``'s path that do not exist, the deepest first: those that making it would make."""
+    return [path for path in (folder, *folder.parents) if not path.exists()]
 
 
 def record(args: argparse.Namespace) -> dict[str, Any]:
     """
     ``sb3-hopper record``: deterministic episodes of a saved model (a run folder's best weights, ``best_model.zip``,
     else its final ones) rendered offscreen into a GIF or an MP4, loaded as ``evaluate`` loads it; the file is written
-    whole or not at all. Everything that can be checked is checked before the first episode.
+    whole or not at all, and a folder made for it is removed again where it is not written. Everything that can be
+    checked is checked before the first episode: the file's format, writer and folder, the OpenGL backend, the model,
+    its statistics, the camera.
     """
     folder = args.path.parent if args.path.suffix == ".zip" else args.path
     out = args.out if args.out is not None else folder / "video.gif"
@@ -485,14 +556,25 @@ def record(args: argparse.Namespace) -> dict[str, Any]:
     if not video.is_mujoco(entry.env_id):
         raise ConfigError(f"`record` renders MuJoCo envs offscreen: {entry.env_id} is not one")
     statistics = _statistics(model_path)
-    camera = {} if args.camera == "free" else {"camera_name": args.camera}
+    raw = _check_statistics("record", entry, model_path, statistics, args.raw_observations)
+    # The entry's own camera, if any, gives way to --camera's (free: none)
+    env_kwargs = {key: value for key, value in entry.env_kwargs.items() if key not in ("camera_name", "camera_id")}
+    camera = video.pick_camera(args.camera, entry.env_id, video.camera_names(entry.env_id, env_kwargs))
     rendering = dataclasses.replace(
         entry,
-        env_kwargs={**entry.env_kwargs, "render_mode": "rgb_array", "width": args.width, "height": args.height, **camera},
+        env_kwargs={
+            **env_kwargs,
+            "render_mode": "rgb_array",
+            "width": args.width,
+            "height": args.height,
+            **({"camera_name": camera} if camera is not None else {}),
+        },
     )
     # In this process whatever the run's backend: EnvPool renders nothing, and one env needs no subprocess
-    env = _frozen_env(rendering, dataclasses.replace(options, vec_env="dummy", num_threads=None), statistics, args.seed)
+    options = dataclasses.replace(options, vec_env="dummy", num_threads=None)
+    env = _frozen_env(rendering, options, statistics, args.seed, raw=args.raw_observations)
     recordings: list[video.Recording] = []
+    made = _missing_folders(out.parent)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         write_atomically(
@@ -501,6 +583,11 @@ def record(args: argparse.Namespace) -> dict[str, Any]:
                 video.record(model, env, path, args.episodes, args.max_steps, args.seconds, args.fps)
             ),
         )
+    except BaseException:
+        for path in made:  # only what is empty: rmdir removes nothing else
+            with contextlib.suppress(OSError):
+                path.rmdir()
+        raise
     finally:
         env.close()  # frees the renderer's OpenGL context before the interpreter's exit would
     (recording,) = recordings
@@ -512,6 +599,8 @@ def record(args: argparse.Namespace) -> dict[str, Any]:
         "width": args.width,
         "height": args.height,
         "bytes": out.stat().st_size,
+        "camera": camera,
+        "raw_observations": raw,
         **dataclasses.asdict(recording),
     }
 
@@ -750,17 +839,20 @@ def _run_command(args: argparse.Namespace) -> int:
         result = record(args)
         returns = ", ".join(f"{value:.1f}" for value in result["returns"])
         cut = f" (the last cut after {result['steps']} steps in all)" if result["cut"] else ""
+        raw = " on raw observations (--raw-observations)" if result["raw_observations"] else ""
+        camera = f"camera {result['camera']}" if result["camera"] is not None else "the free camera"
         print(
             f"wrote {result['out']}: {result['frames']} frames of {result['width']}x{result['height']} at "
             f"{result['fps']:g} fps, {result['bytes']} bytes; {result['algo']} on {result['env']} "
-            f"({Path(result['model']).name}), returns {returns}{cut}"
+            f"({Path(result['model']).name}){raw}, returns {returns}{cut}, from {camera}"
         )
     else:
         result = evaluate(args)
         for seed, (mean, std) in result["per_seed"].items():
             print(f"seed {seed}: {mean:.1f} +/- {std:.1f} over {args.episodes} episodes")
+        raw = ", on raw observations (--raw-observations)" if result["raw_observations"] else ""
         print(f"{result['algo']} on {result['env']}: {result['mean_reward']:.1f} +/- {result['std_reward']:.1f} "
-              f"over {result['episodes']} episodes")  # fmt: skip
+              f"over {result['episodes']} episodes{raw}")  # fmt: skip
     return 0
 
 

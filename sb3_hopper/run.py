@@ -533,7 +533,12 @@ def run(
             if evaluation is not None:
                 evaluation.check_best(scored, str(folder / "best_model.zip"))
         statistics = folder / ("best_model_vecnormalize.pkl" if weights == "best" else "vecnormalize.pkl")
-        if isinstance(final_env, VecNormalize) and statistics.is_file():
+        if isinstance(final_env, VecNormalize):
+            if not statistics.is_file():  # scored on a fresh VecNormalize, its observations would be raw ones
+                raise ConfigError(
+                    f"{statistics} is missing: the {weights} weights of this run were trained on normalized observations "
+                    "and cannot be scored without their statistics"
+                )
             final_env = VecNormalize.load(str(statistics), final_env.venv)
             final_env.training, final_env.norm_reward = False, False
         returns, _ = evaluate_policy(scored, final_env, n_eval_episodes=spec.final_episodes, return_episode_rewards=True)

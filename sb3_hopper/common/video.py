@@ -16,15 +16,19 @@ where mujoco was imported before (a caller of ``main`` that built a MuJoCo env),
 renders here, still reads the value set now.
 
 Writers: imageio's pillow plugin for a GIF (imageio and pillow come with ``gymnasium[mujoco]``), its ffmpeg plugin for
-an MP4 (``imageio-ffmpeg``, the ``video`` extra). Frames are written as they are rendered, not held in memory.
+an MP4 (``imageio-ffmpeg``, the ``video`` extra). An MP4's frames are written as they are rendered; pillow holds a GIF's
+until it saves the file whole, at the end. Before any episode runs, :func:`check_writer` checks the writer and that the
+file's folder takes a new file, and :func:`pick_camera` the camera.
 """
 
 import contextlib
+import errno
 import gc
 import importlib
 import math
 import os
 import sys
+import tempfile
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -46,6 +50,10 @@ GL_BACKENDS = {
 }
 # A GIF's frame time is a whole number of centiseconds, and browsers show one under 2 cs for 10 cs
 GIF_MIN_CENTISECONDS = 2
+# --camera's special value: gymnasium's free camera, which stays where the episode starts (it wins over a model's
+# camera of that name); and the camera of gymnasium's MuJoCo locomotion models that follows the body, the default
+FREE_CAMERA = "free"
+TRACK_CAMERA = "track"
 
 
 class GLError(ValueError):
@@ -127,10 +135,12 @@ def offscreen_gl(width: int, height: int) -> str:
 def check_writer(path: Path, width: int, height: int) -> None:
     """
     Check that ``path`` can be written, before any episode runs: its suffix is ``.gif`` or ``.mp4``, the writer of
-    that format imports, and an MP4's frames have even sides (H.264's 4:2:0 colour halves both).
+    that format imports, an MP4's frames have even sides (H.264's 4:2:0 colour halves both), and its folder takes a
+    new file (:func:`check_folder`).
 
     :raises ValueError: another suffix, or an MP4 of odd sides
     :raises ImportError: the format's writer is not installed (the message names the ``video`` extra)
+    :raises OSError: the folder takes no new file
     """
     suffix = path.suffix.lower()
     if suffix not in SUFFIXES:
@@ -141,6 +151,68 @@ def check_writer(path: Path, width: int, height: int) -> None:
         require(("PIL", "imageio.v3"), "video", "a GIF")
     else:
         require(("imageio_ffmpeg", "imageio.v2"), "video", "an MP4")
+    check_folder(path)
+
+
+def check_folder(path: Path) -> None:
+    """
+    Check that the file ``path`` can be made: a file is made and removed in its folder, or where that folder is missing
+    in the nearest one above it that exists (where it would be made). Without this check a read-only folder was found
+    only when the file was saved, after every episode, by the writer (pillow saves a GIF whole at the end; ffmpeg
+    prints its own lines).
+
+    :raises OSError: the folder takes no new file (read-only, not a folder): one line naming ``--out`` and the folder
+    """
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        handle, name = tempfile.mkstemp(prefix=f".{path.name}.probe.", dir=folder)
+        os.close(handle)
+        os.unlink(name)
+    except OSError as error:
+        cause = f"[Errno {error.errno}] {error.strerror}" if error.errno else str(error)
+        raise OSError(f"--out {str(path)!r} cannot be written: {folder} takes no new file ({cause}); give --out in a "
+                      "folder you can write") from None  # fmt: skip
+
+
+def camera_names(env_id: str, env_kwargs: dict[str, Any]) -> list[str | None]:
+    """The cameras of the MuJoCo model of ``env_id`` (made with ``env_kwargs``, not rendered), by id; None: one that
+    has no name."""
+    import mujoco
+
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        model = env.unwrapped.model  # type: ignore[attr-defined]
+        return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, index) for index in range(model.ncam)]
+    finally:
+        env.close()
+
+
+def pick_camera(camera: str | None, env_id: str, names: list[str | None]) -> str | None:
+    """
+    The ``camera_name`` to render ``env_id`` from, checked against its model's cameras ``names``
+    (:func:`camera_names`): ``camera`` where the model has one of that name; None, the free camera, for
+    :data:`FREE_CAMERA`, or where ``camera`` is None (not asked for) and the model has no :data:`TRACK_CAMERA`; else
+    :data:`TRACK_CAMERA`. Gymnasium renders an unknown name from the free camera, without a word: here it is refused.
+
+    :raises ValueError: the model has no camera ``camera``: the sentence names the value and the model's cameras
+    """
+    named = [name for name in names if name]
+    if camera is None:
+        return TRACK_CAMERA if TRACK_CAMERA in named else None
+    if camera == FREE_CAMERA:
+        return None
+    if camera in named:
+        return camera
+    unnamed = len(names) - len(named)
+    others = f" (and {unnamed} without a name)" if unnamed else ""
+    if named:
+        cameras = f": its cameras are {', '.join(map(repr, named))}{others}, and {FREE_CAMERA!r} is gymnasium's free camera"
+    else:
+        kind = f" with a name{others}" if unnamed else ""
+        cameras = f", which has no camera{kind}: give --camera {FREE_CAMERA} (gymnasium's free camera) or leave it out"
+    raise ValueError(f"--camera {camera!r} is not a camera of {env_id}'s model{cameras}")
 
 
 def is_mujoco(env_id: str) -> bool:
@@ -180,13 +252,33 @@ def _writer(path: Path, render_fps: float, stride: int) -> Iterator[Callable[[np
     if path.suffix.lower() == ".gif":
         iio = require(("PIL", "imageio.v3"), "video", "a GIF")
         duration = 10 * round(100 * stride / render_fps)  # ms, whole centiseconds (frame_stride made it one)
-        with iio.imopen(path, "w", plugin="pillow", extension=".gif") as file:
-            yield lambda frame: file.write(frame, is_batch=False, duration=duration, loop=0)
+        gif = iio.imopen(path, "w", plugin="pillow", extension=".gif")
+        try:
+            yield lambda frame: gif.write(frame, is_batch=False, duration=duration, loop=0)
+            gif.close()  # pillow saves the GIF whole here
+        except BaseException:
+            # Pillow's plugin holds the frames until it saves them; a save that failed (a full disk) would be tried
+            # again when the plugin is collected, an "Exception ignored" traceback after our line: drop them first
+            pending = getattr(gif, "images_to_write", None)
+            if isinstance(pending, list):
+                pending.clear()
+            with contextlib.suppress(Exception):
+                gif.close()
+            raise
     else:
         imageio = require(("imageio_ffmpeg", "imageio.v2"), "video", "an MP4")
-        # macro_block_size=1: the frames as rendered (imageio's default 16 would resize them, with a warning)
-        with imageio.get_writer(path, format="FFMPEG", mode="I", fps=render_fps / stride, macro_block_size=1) as file:
-            yield file.append_data
+        try:
+            # macro_block_size=1: the frames as rendered (imageio's default 16 would resize them, with a warning)
+            with imageio.get_writer(path, format="FFMPEG", mode="I", fps=render_fps / stride, macro_block_size=1) as file:
+                yield file.append_data
+        except OSError as error:
+            if "FFMPEG COMMAND" not in str(error):
+                raise
+            # imageio-ffmpeg's is the command and an empty "stderr" over many lines; ffmpeg printed its reason already
+            first = str(error).splitlines()[0]
+            raise OSError(errno.EPIPE, f"ffmpeg took no more frames ({first}; its own lines are above)") from None
+        if not path.is_file():  # ffmpeg ended without a file (its lines are above); imageio-ffmpeg does not check
+            raise OSError(errno.ENOENT, "ffmpeg wrote no file (its own lines are above)")
 
 
 def _frame(env: VecEnv) -> np.ndarray:
