@@ -586,8 +586,10 @@ def test_a_full_disk_while_saving_keeps_the_files_of_before_and_names_the_file(t
 
 def test_sigterm_to_reproduce_stops_it_as_ctrl_c_does(tmp_path):
     out = tmp_path / "results"
+    # Runs long enough that the signal finds them training on a loaded machine (ARGS' runs can all end first)
+    args = [*ARGS[: ARGS.index("--timesteps") + 1], "20000", *ARGS[ARGS.index("--timesteps") + 2 :]]
     process = subprocess.Popen(
-        [sys.executable, "-m", "sb3_hopper.cli", "reproduce", "--out", str(out), *ARGS],
+        [sys.executable, "-m", "sb3_hopper.cli", "reproduce", "--out", str(out), *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
         preexec_fn=_signals_as_from_a_shell,
     )  # fmt: skip
