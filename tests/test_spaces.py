@@ -213,3 +213,17 @@ def test_online_logging_writes_about_as_many_tables_as_a2c(capsys):
     (it wrote one every 10 steps, 100 tables in 1000)."""
     OneStepActorCritic("MlpPolicy", "Pendulum-v1", online=True, verbose=1, seed=0).learn(1000)
     assert capsys.readouterr().out.count("total_timesteps") == 2
+
+
+@pytest.mark.parametrize("obs", ["image", "dict", "dict_image", "discrete"])
+def test_save_load_keeps_the_policy_of_every_alias(obs, tmp_path):
+    """A CnnPolicy / MultiInputPolicy model saved and loaded predicts what it predicted (its own extractors, the
+    Dict buffer rebuilt by _setup_model)."""
+    model = GAEReinforce(policy_for(OBSERVATION_SPACES[obs]), space_env(obs, "box"), seed=0).learn(16)
+    observation = model.env.reset()
+    actions, _ = model.predict(observation, deterministic=True)
+    model.save(tmp_path / "model")
+    loaded = GAEReinforce.load(tmp_path / "model", env=space_env(obs, "box"))
+    assert type(loaded.policy) is type(model.policy) and type(loaded.rollout_buffer) is type(model.rollout_buffer)
+    np.testing.assert_allclose(loaded.predict(observation, deterministic=True)[0], actions, rtol=1e-6)
+    loaded.learn(16)

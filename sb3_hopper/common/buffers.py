@@ -130,9 +130,7 @@ class PGRolloutBuffer(BaseBuffer):
             if not self.growable:
                 raise RuntimeError(f"PGRolloutBuffer is full ({self.buffer_size} steps per env)")
             self._grow()
-        if isinstance(self.observation_space, spaces.Discrete):
-            obs = obs.reshape((self.n_envs, *self.obs_shape))
-        self.observations[self.pos] = obs
+        self._store_obs(obs)
         self.actions[self.pos] = action.reshape((self.n_envs, self.action_dim))
         self.rewards[self.pos] = reward
         self.episode_starts[self.pos] = episode_start
@@ -168,6 +166,11 @@ class PGRolloutBuffer(BaseBuffer):
         self.episode_steps[block, 0] = episode_steps
         self.pos += length
         self.full = self.pos == self.buffer_size
+
+    def _store_obs(self, obs: Any) -> None:
+        if isinstance(self.observation_space, spaces.Discrete):
+            obs = obs.reshape((self.n_envs, *self.obs_shape))
+        self.observations[self.pos] = obs
 
     def _store_obs_block(self, block: slice, obs: Any, length: int) -> None:
         self.observations[block, 0] = np.asarray(obs).reshape(length, *self.obs_shape)
@@ -307,34 +310,10 @@ class PGDictRolloutBuffer(PGRolloutBuffer):
             for key, obs_shape in self.obs_shape.items()
         }
 
-    def add(  # type: ignore[override]
-        self,
-        obs: dict[str, np.ndarray],  # type: ignore[override]
-        action: np.ndarray,
-        reward: np.ndarray,
-        episode_start: np.ndarray,
-        episode_step: np.ndarray,
-    ) -> None:
-        """
-        :param obs: Observation, a dict of arrays with a batch dimension of ``n_envs``
-        :param action: Action
-        :param reward: Reward (``gamma * V(terminal_obs)`` is added on time-limit truncation, by the algorithm)
-        :param episode_start: Start of episode signal.
-        :param episode_step: index of the step in its episode (0 at the first step)
-        """
-        if self.pos == self.buffer_size:
-            if not self.growable:
-                raise RuntimeError(f"PGDictRolloutBuffer is full ({self.buffer_size} steps per env)")
-            self._grow()
+    def _store_obs(self, obs: Any) -> None:
         for key, array in self.observations.items():
             # Reshape needed when using multiple envs with discrete observations (SB3's DictRolloutBuffer)
             array[self.pos] = np.asarray(obs[key]).reshape((self.n_envs, *self.obs_shape[key]))
-        self.actions[self.pos] = action.reshape((self.n_envs, self.action_dim))
-        self.rewards[self.pos] = reward
-        self.episode_starts[self.pos] = episode_start
-        self.episode_steps[self.pos] = episode_step
-        self.pos += 1
-        self.full = self.pos == self.buffer_size
 
     def _store_obs_block(self, block: slice, obs: Any, length: int) -> None:
         for key, array in self.observations.items():

@@ -297,24 +297,9 @@ class PGActorCriticCnnPolicy(PGActorCriticPolicy):
     :param observation_space: Observation space
     :param action_space: Action space
     :param lr_schedule: Learning rate schedule of the actor (could be constant)
-    :param net_arch: The specification of the policy and value networks.
-    :param activation_fn: Activation function
-    :param ortho_init: Whether to use or not orthogonal initialization
-    :param use_sde: Not supported, must be False
-    :param log_std_init: Initial value for the log standard deviation
-    :param state_dependent_std: Whether the log standard deviation is a linear function of the features
-    :param log_std_bounds: Bounds ``(low, high)`` the state-dependent log standard deviation is clamped to
-    :param squash_mean: Whether the Gaussian's mean is squashed into the action bounds
     :param features_extractor_class: Features extractor to use.
-    :param features_extractor_kwargs: Keyword arguments
-        to pass to the features extractor.
     :param share_features_extractor: If True, the features extractor is shared between the policy and value networks.
-    :param normalize_images: Whether to normalize images or not,
-         dividing by 255.0 (True by default)
-    :param optimizer_class: The optimizer to use,
-        ``th.optim.Adam`` by default
-    :param optimizer_kwargs: Additional keyword arguments,
-        excluding the learning rate, to pass to the optimizer
+    :param kwargs: :class:`PGActorCriticPolicy`'s other arguments (keywords only, as SB3 passes them)
     """
 
     def __init__(
@@ -322,39 +307,18 @@ class PGActorCriticCnnPolicy(PGActorCriticPolicy):
         observation_space: spaces.Space,
         action_space: spaces.Space,
         lr_schedule: Schedule,
-        net_arch: list[int] | dict[str, list[int]] | None = None,
-        activation_fn: type[nn.Module] = nn.Tanh,
-        ortho_init: bool = True,
-        use_sde: bool = False,
-        log_std_init: float = 0.0,
-        state_dependent_std: bool = True,
-        log_std_bounds: tuple[float, float] = (-5.0, 2.0),
-        squash_mean: bool = False,
+        *,
         features_extractor_class: type[BaseFeaturesExtractor] = NatureCNN,
-        features_extractor_kwargs: dict[str, Any] | None = None,
         share_features_extractor: bool = False,
-        normalize_images: bool = True,
-        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
-        optimizer_kwargs: dict[str, Any] | None = None,
+        **kwargs: Any,
     ):
         super().__init__(
             observation_space,
             action_space,
             lr_schedule,
-            net_arch,
-            activation_fn,
-            ortho_init,
-            use_sde,
-            log_std_init,
-            state_dependent_std,
-            log_std_bounds,
-            squash_mean,
-            features_extractor_class,
-            features_extractor_kwargs,
-            share_features_extractor,
-            normalize_images,
-            optimizer_class,
-            optimizer_kwargs,
+            features_extractor_class=features_extractor_class,
+            share_features_extractor=share_features_extractor,
+            **kwargs,
         )
 
 
@@ -369,24 +333,9 @@ class PGMultiInputActorCriticPolicy(PGActorCriticPolicy):
     :param observation_space: Observation space (a ``spaces.Dict``)
     :param action_space: Action space
     :param lr_schedule: Learning rate schedule of the actor (could be constant)
-    :param net_arch: The specification of the policy and value networks.
-    :param activation_fn: Activation function
-    :param ortho_init: Whether to use or not orthogonal initialization
-    :param use_sde: Not supported, must be False
-    :param log_std_init: Initial value for the log standard deviation
-    :param state_dependent_std: Whether the log standard deviation is a linear function of the features
-    :param log_std_bounds: Bounds ``(low, high)`` the state-dependent log standard deviation is clamped to
-    :param squash_mean: Whether the Gaussian's mean is squashed into the action bounds
     :param features_extractor_class: Features extractor to use.
-    :param features_extractor_kwargs: Keyword arguments
-        to pass to the features extractor.
     :param share_features_extractor: If True, the features extractor is shared between the policy and value networks.
-    :param normalize_images: Whether to normalize images or not,
-         dividing by 255.0 (True by default)
-    :param optimizer_class: The optimizer to use,
-        ``th.optim.Adam`` by default
-    :param optimizer_kwargs: Additional keyword arguments,
-        excluding the learning rate, to pass to the optimizer
+    :param kwargs: :class:`PGActorCriticPolicy`'s other arguments (keywords only, as SB3 passes them)
     """
 
     def __init__(
@@ -394,37 +343,16 @@ class PGMultiInputActorCriticPolicy(PGActorCriticPolicy):
         observation_space: spaces.Dict,
         action_space: spaces.Space,
         lr_schedule: Schedule,
-        net_arch: list[int] | dict[str, list[int]] | None = None,
-        activation_fn: type[nn.Module] = nn.Tanh,
-        ortho_init: bool = True,
-        use_sde: bool = False,
-        log_std_init: float = 0.0,
-        state_dependent_std: bool = True,
-        log_std_bounds: tuple[float, float] = (-5.0, 2.0),
-        squash_mean: bool = False,
+        *,
         features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor,
-        features_extractor_kwargs: dict[str, Any] | None = None,
         share_features_extractor: bool = False,
-        normalize_images: bool = True,
-        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
-        optimizer_kwargs: dict[str, Any] | None = None,
+        **kwargs: Any,
     ):
         super().__init__(
             observation_space,
             action_space,
             lr_schedule,
-            net_arch,
-            activation_fn,
-            ortho_init,
-            use_sde,
-            log_std_init,
-            state_dependent_std,
-            log_std_bounds,
-            squash_mean,
-            features_extractor_class,
-            features_extractor_kwargs,
-            share_features_extractor,
-            normalize_images,
-            optimizer_class,
-            optimizer_kwargs,
+            features_extractor_class=features_extractor_class,
+            share_features_extractor=share_features_extractor,
+            **kwargs,
         )
