@@ -284,7 +284,35 @@ def hopper_section() -> list[str]:
         "Whether each v5 check falls in its v4 row's range (the v5 mean final inside the v4 row's mean final ± one "
         "standard deviation over its seeds):"
     )
-    return [*lines, "", rule, "", *verdicts, ""] if verdicts else [*lines, ""]
+    anchor = hopper_anchor_lines()
+    return [*lines, "", rule, "", *verdicts, *anchor, ""] if verdicts else [*lines, *anchor, ""]
+
+
+def hopper_anchor_lines() -> list[str]:
+    """Hopper-v4 in its benchmark folder (``benchmark_1m/Hopper-v4``: 10 evaluation envs at once, MuJoCo 4.2.0), the
+    tuned rows beside the PPO anchor, and issue 48's must on Hopper: the best tuned final against 0.9 x the anchor's."""
+    by_row = runs_of(FOLDERS / "Hopper-v4")
+    if not by_row:
+        return []
+    lines = [
+        "",
+        "The same rows in `docs/results/benchmark_1m/Hopper-v4`, beside the PPO anchor (the task folders' protocol, "
+        "MuJoCo 4.2.0 where `tuned_1m`'s runs had 4.0.1 and 4.1.0):",
+        "",
+        "| row | best weights (50 episodes) | final (last 3 evaluations) | kept | normalized AUC | seeds | worker-hours |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in (*ON_POLICY_OURS, "ppo_zoo"):
+        lines.append(row_line(f"{registry.REGISTRY[row].label} (`{row}`), Hopper-v4", by_row.get(row, [])))
+    anchor, ours = by_row.get("ppo_zoo", []), [(row, by_row[row]) for row in ON_POLICY_OURS if by_row.get(row)]
+    if anchor and ours:
+        row, runs = max(ours, key=lambda item: final(item[1]))
+        target = 0.9 * final(anchor)
+        kept = sum(run["kept"] for run in runs)
+        lines += ["", f"The best tuned final on Hopper-v4, `{row}`'s {final(runs):.0f}, against 0.9 x the PPO anchor's "
+                      f"final ({target:.0f}): {'met' if final(runs) >= target else 'missed'} by "
+                      f"{abs(final(runs) - target):.0f}; it keeps {kept} of {len(runs)} seeds (the must asks 4)."]  # fmt: skip
+    return lines
 
 
 def v5_verdict(task: str, row: str, v5: list[dict[str, Any]], v4: list[dict[str, Any]]) -> str:
