@@ -208,6 +208,11 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "4 critic steps, rewards not scaled, squashed mean, actor learning rate decayed to 0": {
             "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
             "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4"},
+        # fix9 has the screen's best final (1136 ± 384) but keeps no seed: its seeds 0 and 1 still climb at 1M while
+        # seed 2 falls from 1020 at 600k to 578. The critic's rate decayed too, so that its targets move less late
+        "4 critic steps, rewards not scaled, squashed mean, both learning rates decayed to 0": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3"},
     },
 }  # fmt: skip
 
