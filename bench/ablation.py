@@ -213,6 +213,13 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "4 critic steps, rewards not scaled, squashed mean, both learning rates decayed to 0": {
             "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
             "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3"},
+        # fix10 hops on every seed and keeps 1 of 5: its std stays wide (mean 0.5-0.9, 5-7 on some states late), so
+        # that the deterministic policy evaluated is far from the sampled one trained. fix10 with the std's ceiling
+        # at exp(0) = 1 (fix3's bounds)
+        "fix10 and std ceiling 1: log-std bounds (-5, 0)": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True, log_std_bounds=(-5.0, 0.0))", "learning_rate": "lin_3e-4",
+            "critic_learning_rate": "lin_1e-3"},
     },
 }  # fmt: skip
 
