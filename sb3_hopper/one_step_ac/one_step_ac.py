@@ -1,14 +1,12 @@
 from typing import Any, ClassVar
 
 import torch as th
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_hopper.common.buffers import PGRolloutBuffer
 from sb3_hopper.common.checks import shown
 from sb3_hopper.common.pg_algorithm import PolicyGradientAlgorithm
 from sb3_hopper.common.policies import PGActorCriticPolicy
-from sb3_hopper.one_step_ac.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
 
 class OneStepActorCritic(PolicyGradientAlgorithm):
@@ -59,11 +57,7 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
         each is refused with the reason (:meth:`PolicyGradientAlgorithm.refuse_arguments`)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "CnnPolicy": CnnPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
+    # policy_aliases: PolicyGradientAlgorithm's, MlpPolicy, CnnPolicy and MultiInputPolicy (this subpackage's policies)
     refused_arguments: ClassVar[dict[str, str]] = {
         **PolicyGradientAlgorithm.refused_arguments,
         "n_steps": "a one-step actor-critic's rollout is one step (online=True) or complete episodes (online=False); "

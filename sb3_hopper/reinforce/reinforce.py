@@ -1,13 +1,11 @@
 from typing import Any, ClassVar
 
 import torch as th
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_hopper.common.buffers import CriticTarget, PGRolloutBuffer
 from sb3_hopper.common.pg_algorithm import PolicyGradientAlgorithm
 from sb3_hopper.common.policies import PGActorCriticPolicy
-from sb3_hopper.reinforce.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
 
 class Reinforce(PolicyGradientAlgorithm):
@@ -60,11 +58,7 @@ class Reinforce(PolicyGradientAlgorithm):
         each is refused with the reason (:meth:`PolicyGradientAlgorithm.refuse_arguments`)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "CnnPolicy": CnnPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
+    # policy_aliases: PolicyGradientAlgorithm's, MlpPolicy, CnnPolicy and MultiInputPolicy (this subpackage's policies)
     refused_arguments: ClassVar[dict[str, str]] = {
         **PolicyGradientAlgorithm.refused_arguments,
         "gae_lambda": "Reinforce's advantage is the Monte-Carlo G_t - V(s_t): GAEReinforce takes gae_lambda",
@@ -178,11 +172,7 @@ class GAEReinforce(PolicyGradientAlgorithm):
         each is refused with the reason (:meth:`PolicyGradientAlgorithm.refuse_arguments`)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "CnnPolicy": CnnPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
+    # policy_aliases: PolicyGradientAlgorithm's, MlpPolicy, CnnPolicy and MultiInputPolicy (this subpackage's policies)
 
     def __init__(
         self,
