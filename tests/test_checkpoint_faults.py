@@ -6,41 +6,17 @@ import json
 import re
 import shutil
 import signal
-from pathlib import Path
 
 import numpy as np
 import pytest
 from envs import InterruptAt
 from stable_baselines3.common.callbacks import BaseCallback
+from test_checkpoint import _Seen, _spec  # the same tiny Pendulum runs
 
 from sb3_hopper.callbacks import checkpoint
-from sb3_hopper.run import RunSpec, run
+from sb3_hopper.run import run
 
-PENDULUM = str(Path(__file__).parent / "pendulum.yml")
 CURVE = list(range(0, 1201, 200))  # the evaluations of a whole run of 1200 steps
-
-
-def _spec(algo="gae_reinforce", timesteps=1200, **kwargs):
-    fields = dict(env_id="Pendulum-v1", timesteps=timesteps, config=PENDULUM, eval_freq=200, eval_episodes=1,
-                  eval_at_start=True, final_episodes=1, eval_envs=1, checkpoint_freq=400)  # fmt: skip
-    overrides = {"n_steps": 50} if algo == "gae_reinforce" else {"learning_starts": 100, "buffer_size": 5000, "batch_size": 64}
-    fields.update(kwargs)
-    return RunSpec(algo, overrides=overrides, **fields)
-
-
-class _Seen(BaseCallback):
-    """Where the resumed learn() starts (None: no learn())."""
-
-    def __init__(self):
-        super().__init__()
-        self.start = None
-
-    def _on_training_start(self):
-        buffer = getattr(self.model, "replay_buffer", None)
-        self.start = (self.num_timesteps, None if buffer is None else buffer.size())
-
-    def _on_step(self):
-        return True
 
 
 class _StopAt(BaseCallback):
