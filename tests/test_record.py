@@ -13,29 +13,9 @@ iio = pytest.importorskip("imageio.v3")
 from helpers import hide_module  # noqa: E402
 
 import sb3_hopper.cli as cli  # noqa: E402
-from sb3_hopper.common.video import GLError, frame_stride, offscreen_gl  # noqa: E402
+from sb3_hopper.common.video import frame_stride  # noqa: E402
 
 SMALL = ["--width", "64", "--height", "48"]
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _mujoco_gl():
-    """`record` sets MUJOCO_GL=egl where it is unset and there is no display: put back what was there after."""
-    before = os.environ.get("MUJOCO_GL")
-    yield
-    if before is None:
-        os.environ.pop("MUJOCO_GL", None)
-    else:
-        os.environ["MUJOCO_GL"] = before
-
-
-@pytest.fixture(scope="module")
-def gl(_mujoco_gl):
-    """The backend MuJoCo renders with here; the tests that render are skipped where none loads."""
-    try:
-        return offscreen_gl(64, 48)
-    except GLError as error:
-        pytest.skip(str(error))
 
 
 @pytest.fixture(scope="module")

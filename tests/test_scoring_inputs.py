@@ -20,7 +20,6 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_hopper import cli
-from sb3_hopper.common.video import GLError, offscreen_gl
 
 SMALL = ["--width", "64", "--height", "48"]
 TRAIN = ["--eval-freq", "0", "--final-eval-episodes", "2", "--no-progress-bar", "--verbose", "0"]
@@ -40,26 +39,6 @@ def exit_code(argv):
 def our_lines(err):
     """stderr's lines, gymnasium's "Hopper-v4 is out of date" (a warning and its source line) left out."""
     return [line for line in err.splitlines() if "out of date" not in line and "logger.deprecation" not in line]
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _mujoco_gl():
-    """`record` sets MUJOCO_GL=egl where it is unset and there is no display: put back what was there after."""
-    before = os.environ.get("MUJOCO_GL")
-    yield
-    if before is None:
-        os.environ.pop("MUJOCO_GL", None)
-    else:
-        os.environ["MUJOCO_GL"] = before
-
-
-@pytest.fixture(scope="module")
-def gl(_mujoco_gl):
-    """The backend MuJoCo renders with here; the tests that render are skipped where none loads."""
-    try:
-        return offscreen_gl(64, 48)
-    except GLError as error:
-        pytest.skip(str(error))
 
 
 @pytest.fixture(scope="module")
