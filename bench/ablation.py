@@ -256,6 +256,20 @@ TASK: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
+# Candidate changes for issue 48 (the model a run ends with at PPO's level): one change each on top of the task's own
+# entry (zoo_configs/<tuned>.yml for --env), screened on Walker2d-v4 first, where the fall is the largest. The order
+# names the folders (fixN): append only.
+KEEP: dict[str, dict[str, dict[str, Any]]] = {
+    "gae_reinforce_tuned": {
+        # Walker2d's median KL an update is 0.00038 and the curve swings by a thousand between evaluations: each
+        # update follows a noisy gradient of 256 transitions. Twice the transitions an update, by a longer rollout
+        # (the same 8 envs, 64 steps: fewer cuts bootstrapped by V) or by more envs (16 x 32: the same cut length)
+        "8 envs x 64 steps (512 transitions an update)": {"n_steps": 64},
+        "16 envs x 32 steps (512 transitions an update)": {"n_envs": 16},
+    },
+}
+
+
 def stability_variants(
     tuned: str, screen: dict[str, dict[str, dict[str, Any]]] = STABILITY, base: str = "the tuned entry"
 ) -> dict[str, Variant]:
@@ -299,10 +313,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="+", default=None, help="run these variants only (default: all)")
     parser.add_argument(
         "--screen",
-        choices=("ablation", "stability", "task"),
+        choices=("ablation", "stability", "task", "keep"),
         default="ablation",
-        help="the leave-one-out ablation, the candidate fixes for long runs, or the candidate changes for another "
-        "task than Hopper (default: ablation)",
+        help="the leave-one-out ablation, the candidate fixes for long runs, the candidate changes for another "
+        "task than Hopper, or the candidate changes that keep what a run learns on the task's own entry (issue 48) "
+        "(default: ablation)",
     )
     parser.add_argument("--env", default="Hopper-v4", help="the task (default: Hopper-v4)")
     parser.add_argument("--diagnostics-freq", type=int, default=0, help="measure an update every N steps (0: none)")
@@ -313,8 +328,10 @@ def main(argv: list[str] | None = None) -> int:
         table = variants(args.tuned)
     elif args.screen == "stability":
         table = stability_variants(args.tuned)
-    else:  # the task's entry (the folder name "tuned") starts as Hopper's
+    elif args.screen == "task":  # the task's entry (the folder name "tuned") starts as Hopper's
         table = stability_variants(args.tuned, TASK, base="the task's entry (Hopper's)")
+    else:
+        table = stability_variants(args.tuned, KEEP, base="the task's entry")
     chosen = {name: table[name] for name in (args.only or table)}
     base = Protocol(
         env_id=args.env,
@@ -361,6 +378,7 @@ def main(argv: list[str] | None = None) -> int:
         "ablation": "Ablation",
         "stability": "Stability screen (candidate fixes for long runs)",
         "task": "Task screen (candidate changes for another task)",
+        "keep": "Keep screen (candidate changes that keep what a run learns)",
     }[args.screen]
     lines = [
         f"# {title} of {args.tuned} on {base.env_id}",
