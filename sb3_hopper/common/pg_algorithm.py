@@ -1,5 +1,6 @@
 """The base class of sb3_hopper's on-policy algorithms: REINFORCE with a baseline and one-step actor-critic."""
 
+import copy
 import math
 from typing import Any, ClassVar, TypeVar
 
@@ -30,6 +31,10 @@ EPISODE_BUFFER_INITIAL_SIZE = 1024
 A2C_STEPS_PER_TABLE = 500
 # learn()'s default log_interval in episode mode (an update a rollout of complete episodes)
 EPISODE_LOG_INTERVAL = 10
+# desired_kl's factor of the actor's learning rate: its step (rsl_rl's 1.5) and its bounds, so that a run whose KL
+# stays far from the target (a decayed schedule near its end) cannot take the rate to any size
+KL_FACTOR_STEP = 1.5
+KL_FACTOR_BOUNDS = (0.01, 100.0)
 # The keys of the buffer's constructor that the algorithm passes itself
 _BUFFER_ARGUMENTS = ("buffer_size", "observation_space", "action_space", "device", "gamma", "gae_lambda", "n_envs",
                      "critic_target", "growable")  # fmt: skip
@@ -64,6 +69,27 @@ def _concatenate(batches: list[Any]) -> Any:
     if isinstance(batches[0], dict):
         return {key: np.concatenate([batch[key] for batch in batches]) for key in batches[0]}
     return np.concatenate(batches)
+
+
+def _kl_divergence(before: Any, after: Any) -> th.Tensor:
+    """
+    KL(before || after) of each sample, summed over the action's dimensions (and a multi-discrete action's parts).
+
+    :param before: the torch distribution of an SB3 ``Distribution`` (its ``distribution``, a list for a
+        multi-discrete action), taken before the policy's next ``get_distribution``: SB3's policy fills one
+        ``Distribution`` object again at each call
+    :param after: the same, after the update
+    """
+    parts_before, parts_after = before, after
+    if not isinstance(parts_before, list):
+        parts_before, parts_after = [parts_before], [parts_after]  # type: ignore[list-item]
+    total = None
+    for old, new in zip(parts_before, parts_after, strict=True):  # type: ignore[arg-type]
+        kl = th.distributions.kl_divergence(old, new)
+        kl = kl.sum(dim=-1) if kl.dim() > 1 else kl
+        total = kl if total is None else total + kl
+    assert total is not None
+    return total
 
 
 def _listens(callback: BaseCallback) -> bool:
@@ -116,6 +142,14 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
     :param discounted_policy_gradient: Whether to multiply the policy-gradient term of step ``t`` by
         ``gamma ** t`` (Sutton & Barto's pseudocode; most implementations drop it)
     :param handle_timeout_termination: Whether to bootstrap with ``V(terminal_obs)`` on time-limit truncation
+    :param desired_kl: The KL divergence of an actor update to aim at (rsl_rl's adaptive schedule): after each update
+        the actor's learning rate is multiplied by 1.5 where the update's KL was below half of it and divided by 1.5
+        where it was above twice it (None: the learning rate as given). The factor multiplies the schedule's value
+        and stays within ``KL_FACTOR_BOUNDS``; the update then takes torch's path (it measures the KL with a second
+        forward pass of the actor)
+    :param ema_decay: The decay, per update, of an exponential moving average of the policy's weights that
+        ``predict`` uses, and so the evaluations and a saved model (None: the weights as trained). Training is
+        unchanged: the rollouts and the updates use the trained weights, as without it
     :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
         (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
     :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
@@ -173,6 +207,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         normalize_advantage: bool,
         discounted_policy_gradient: bool,
         handle_timeout_termination: bool,
+        desired_kl: float | None = None,
+        ema_decay: float | None = None,
         rollout_buffer_class: type[PGRolloutBuffer] | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -210,6 +246,14 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
                 "of complete episodes with each step's index (SB3's RolloutBuffer has neither); accepted are None (the "
                 "algorithm chooses, as SB3's) or a subclass of sb3_hopper.common.buffers.PGRolloutBuffer"
             )
+        if desired_kl is not None and not (
+            isinstance(desired_kl, (int, float)) and not isinstance(desired_kl, bool) and 0 < desired_kl < math.inf
+        ):
+            raise ValueError(f"desired_kl={shown(desired_kl)} is invalid: expected a positive number or None")
+        if ema_decay is not None and not (
+            isinstance(ema_decay, (int, float)) and not isinstance(ema_decay, bool) and 0 < ema_decay < 1
+        ):
+            raise ValueError(f"ema_decay={shown(ema_decay)} is invalid: expected a number in (0, 1) or None")
         if rollout_buffer_kwargs is not None and not isinstance(rollout_buffer_kwargs, dict):
             raise ValueError(f"rollout_buffer_kwargs={shown(rollout_buffer_kwargs)} is invalid: expected a dict or None")
         taken = sorted(set(rollout_buffer_kwargs or {}) & set(_BUFFER_ARGUMENTS))
@@ -251,6 +295,12 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self.normalize_advantage = normalize_advantage
         self.discounted_policy_gradient = discounted_policy_gradient
         self.handle_timeout_termination = handle_timeout_termination
+        self.desired_kl = desired_kl
+        # The factor of the actor's learning rate that desired_kl adapts (saved with the model)
+        self.kl_lr_factor = 1.0
+        self.ema_decay = ema_decay
+        # The moving average of the policy's weights that predict uses (built by _setup_model where ema_decay is set)
+        self.ema_policy: PGActorCriticPolicy | None = None
         # Index of the current step in each env's episode, for the gamma ** t factor
         self._episode_steps: np.ndarray | None = None
         # The critic's gradient norm before clipping at its last step (None: not clipped), for the logger
@@ -331,6 +381,12 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self.critic_optimizer = self.policy.optimizer_class(  # type: ignore[call-arg]
             self.policy.critic_parameters(), lr=self.critic_lr_schedule(1), **self.policy.optimizer_kwargs
         )
+        self.ema_policy = None
+        if self.ema_decay is not None:
+            self.ema_policy = copy.deepcopy(self.policy)
+            self.ema_policy.optimizer = None  # type: ignore[assignment]  # never stepped: it follows the policy
+            self.ema_policy.requires_grad_(False)
+            self.ema_policy.set_training_mode(False)
         self._maybe_recommend_cpu("PGActorCriticPolicy")
 
     def _setup_learn(
@@ -592,7 +648,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         stock policy and Adam optimizers, and ``fit_critic``, ``_optimizer_step`` and ``_check_finite`` are
         this class's own; built again where a load or ``to()`` replaced the policy's tensors.
         """
-        if not (self.numpy_update and self.n_steps == 1):
+        if not (self.numpy_update and self.n_steps == 1) or self.desired_kl is not None:
             return None
         engine = self._numpy_engine
         if engine is None or (isinstance(engine, NumpyActorCriticUpdate) and not engine.valid()):
@@ -650,11 +706,16 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             self.policy.set_training_mode(True)
         # Update optimizers learning rate
         self._update_learning_rate(self.policy.optimizer)
+        if self.desired_kl is not None:
+            learning_rate = self.lr_schedule(self._current_progress_remaining) * self.kl_lr_factor
+            update_learning_rate(self.policy.optimizer, learning_rate)
+            self.logger.record("train/learning_rate", learning_rate)
         critic_learning_rate = self.critic_lr_schedule(self._current_progress_remaining)
         update_learning_rate(self.critic_optimizer, critic_learning_rate)
         self.logger.record("train/critic_learning_rate", critic_learning_rate)
         if engine is not None:
             self._train_numpy(engine)
+            self._update_ema()
             return
 
         data = self.rollout_buffer.get()
@@ -680,13 +741,16 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
         actor_loss = policy_loss + self.ent_coef * entropy_loss
         self._check_finite("policy_loss", actor_loss)
+        before = distribution.distribution  # the policy's Distribution object is filled again by the next call
         grad_norm = self._optimizer_step(self.policy.optimizer, actor_loss)
+        if self.desired_kl is not None:
+            self._adapt_learning_rate(before, data.observations)
 
         value_losses = self.fit_critic(data.observations, data.returns)
 
         std = None
         if self.policy.state_dependent_std:
-            std = distribution.distribution.stddev.mean().item()  # type: ignore[union-attr]
+            std = before.stddev.mean().item()  # type: ignore[union-attr]
         elif hasattr(self.policy, "log_std"):
             std = th.exp(self.policy.log_std).mean().item()
         self._record_update(
@@ -698,6 +762,54 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             data.old_values.cpu().numpy(),
             data.returns.cpu().numpy(),
         )
+        self._update_ema()
+
+    def _adapt_learning_rate(self, before: Any, observations: PyTorchObs) -> None:
+        """
+        ``desired_kl``'s step (rsl_rl's adaptive schedule): the mean KL divergence from the actor's distribution
+        ``before`` the update to the one after it, on the update's observations, and the learning rate's factor for
+        the next update from it (logged as ``train/approx_kl``, PPO's key, here the exact KL, and
+        ``train/kl_lr_factor``).
+        """
+        assert self.desired_kl is not None
+        with th.no_grad():
+            after = self.policy.get_distribution(observations)
+            kl = _kl_divergence(before, after.distribution).mean().item()
+        if kl > 2.0 * self.desired_kl:
+            self.kl_lr_factor /= KL_FACTOR_STEP
+        elif 0.0 < kl < 0.5 * self.desired_kl:
+            self.kl_lr_factor *= KL_FACTOR_STEP
+        self.kl_lr_factor = min(max(self.kl_lr_factor, KL_FACTOR_BOUNDS[0]), KL_FACTOR_BOUNDS[1])
+        self.logger.record("train/approx_kl", kl)
+        self.logger.record("train/kl_lr_factor", self.kl_lr_factor)
+
+    def _update_ema(self) -> None:
+        """``ema_decay``'s step: the moving average of the policy's weights one update closer to the trained ones."""
+        if self.ema_policy is None or self.ema_decay is None:
+            return
+        with th.no_grad():
+            averaged: list[th.Tensor] = list(self.ema_policy.parameters())
+            th._foreach_lerp_(averaged, [param.detach() for param in self.policy.parameters()], 1.0 - self.ema_decay)
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """
+        Get the policy action from an observation (and optional hidden state), as SB3's ``predict``: with
+        ``ema_decay``, the moving average of the policy's weights acts (the model a run ends with), else the policy.
+
+        :param observation: the input observation
+        :param state: The last hidden states (can be None, used in recurrent policies)
+        :param episode_start: The last masks (can be None, used in recurrent policies)
+        :param deterministic: Whether or not to return deterministic actions.
+        :return: the model's action and the next hidden state
+        """
+        policy = self.ema_policy if self.ema_policy is not None else self.policy
+        return policy.predict(observation, state, episode_start, deterministic)
 
     def _train_numpy(self, engine: NumpyActorCriticUpdate) -> None:
         """``train`` on the rollout buffer's arrays through the NumPy update: the same losses, steps and logger keys."""
@@ -786,7 +898,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_critic_grad_norm", "_numpy_engine", "_pending"]
+        return [*super()._excluded_save_params(), "_critic_grad_norm", "_numpy_engine", "_pending", "ema_policy"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        return ["policy", "policy.optimizer", "critic_optimizer"], []
+        saved = ["policy", "policy.optimizer", "critic_optimizer"]
+        return [*saved, "ema_policy"] if self.ema_decay is not None else saved, []

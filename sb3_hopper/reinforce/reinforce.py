@@ -41,6 +41,11 @@ class Reinforce(PolicyGradientAlgorithm):
     :param discounted_policy_gradient: Whether to multiply the policy-gradient term of step ``t`` by
         ``gamma ** t`` (Sutton & Barto's pseudocode; most implementations drop it)
     :param handle_timeout_termination: Whether to bootstrap with ``V(terminal_obs)`` on time-limit truncation
+    :param desired_kl: The KL divergence of an actor update to aim at (rsl_rl's adaptive schedule): after each update
+        the actor's learning rate is multiplied by 1.5 where the update's KL was below half of it and divided by 1.5
+        where it was above twice it (None: the learning rate as given)
+    :param ema_decay: The decay, per update, of an exponential moving average of the policy's weights that
+        ``predict`` uses, and so the evaluations and a saved model (None: the weights as trained); training is unchanged
     :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
         (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
     :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
@@ -80,6 +85,8 @@ class Reinforce(PolicyGradientAlgorithm):
         normalize_advantage: bool = False,
         discounted_policy_gradient: bool = False,
         handle_timeout_termination: bool = True,
+        desired_kl: float | None = None,
+        ema_decay: float | None = None,
         rollout_buffer_class: type[PGRolloutBuffer] | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -108,6 +115,8 @@ class Reinforce(PolicyGradientAlgorithm):
             normalize_advantage=normalize_advantage,
             discounted_policy_gradient=discounted_policy_gradient,
             handle_timeout_termination=handle_timeout_termination,
+            desired_kl=desired_kl,
+            ema_decay=ema_decay,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,
@@ -155,6 +164,11 @@ class GAEReinforce(PolicyGradientAlgorithm):
     :param discounted_policy_gradient: Whether to multiply the policy-gradient term of step ``t`` by
         ``gamma ** t`` (Sutton & Barto's pseudocode; most implementations drop it)
     :param handle_timeout_termination: Whether to bootstrap with ``V(terminal_obs)`` on time-limit truncation
+    :param desired_kl: The KL divergence of an actor update to aim at (rsl_rl's adaptive schedule): after each update
+        the actor's learning rate is multiplied by 1.5 where the update's KL was below half of it and divided by 1.5
+        where it was above twice it (None: the learning rate as given)
+    :param ema_decay: The decay, per update, of an exponential moving average of the policy's weights that
+        ``predict`` uses, and so the evaluations and a saved model (None: the weights as trained); training is unchanged
     :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
         (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
     :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
@@ -191,6 +205,8 @@ class GAEReinforce(PolicyGradientAlgorithm):
         normalize_advantage: bool = False,
         discounted_policy_gradient: bool = False,
         handle_timeout_termination: bool = True,
+        desired_kl: float | None = None,
+        ema_decay: float | None = None,
         rollout_buffer_class: type[PGRolloutBuffer] | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -219,6 +235,8 @@ class GAEReinforce(PolicyGradientAlgorithm):
             normalize_advantage=normalize_advantage,
             discounted_policy_gradient=discounted_policy_gradient,
             handle_timeout_termination=handle_timeout_termination,
+            desired_kl=desired_kl,
+            ema_decay=ema_decay,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,
