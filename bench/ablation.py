@@ -220,6 +220,18 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
             "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
             "policy_kwargs": "dict(squash_mean=True, log_std_bounds=(-5.0, 0.0))", "learning_rate": "lin_3e-4",
             "critic_learning_rate": "lin_1e-3"},
+        # fix10's evaluations swing between hops and falls from one to the next (seed 0: best 2840 ± 251 over seeds,
+        # final 1638): what is deployed, not the updates. The evaluations and the saved model act with a moving
+        # average of the weights, over about the last 1,000 updates (16,000 steps) or 10,000 (160,000 steps); the raw
+        # final is fix10's run of the same seed, whose training this leaves unchanged (tests/test_update_options.py)
+        "fix10, a moving average of the weights acts (ema_decay 0.999)": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
+            "ema_decay": 0.999},
+        "fix10, a moving average of the weights acts (ema_decay 0.9999)": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
+            "ema_decay": 0.9999},
     },
 }  # fmt: skip
 
@@ -266,6 +278,14 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
         # (the same 8 envs, 64 steps: fewer cuts bootstrapped by V) or by more envs (16 x 32: the same cut length)
         "8 envs x 64 steps (512 transitions an update)": {"n_steps": 64},
         "16 envs x 32 steps (512 transitions an update)": {"n_envs": 16},
+        # The KL of an update is 9e-4 early (median over the first 100k steps of benchmark_1m/diagnostics, seed 0),
+        # 7.5e-5 late, as the learning rate decays: the actor's rate adapted to each update's KL (rsl_rl's schedule,
+        # desired_kl), the early size held all run (the factor undoes the decay, within its bounds 0.01-100)
+        "learning rate adapted to a KL of 1e-3 an update (desired_kl)": {"desired_kl": 0.001},
+        # What is deployed, not the updates: the evaluations and the saved model act with a moving average of the
+        # weights (0.99 an update: about the last 100 updates, 25,600 steps); the raw final is the task's entry's
+        # run of the same seed, whose training this leaves unchanged (tests/test_update_options.py)
+        "moving average of the weights acts (ema_decay 0.99)": {"ema_decay": 0.99},
     },
 }
 
