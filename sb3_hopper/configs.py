@@ -72,7 +72,7 @@ def config_dir() -> Path:
 def check_algo(algo: str) -> Algo:
     """The record of ``algo``, or a ConfigError listing the names with a config entry (the closest as a suggestion)."""
     try:
-        return registry.get(algo, registry.CONFIG_NAMES)
+        return registry.get(algo, registry.ENTRY_NAMES)
     except ValueError as error:
         raise ConfigError(str(error)) from None
 

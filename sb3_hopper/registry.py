@@ -13,10 +13,13 @@ from typing import Any
 import stable_baselines3
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from sb3_hopper.common.extras import require
 from sb3_hopper.one_step_ac import OneStepActorCritic
 from sb3_hopper.reinforce import GAEReinforce, Reinforce
 from sb3_hopper.sac import sac_class
 
+# The package and the extra of an engine whose classes a record may name (class_name)
+_ENGINE_PACKAGES, _ENGINE_EXTRAS = {"sbx": "sbx"}, {"sbx": "jax"}
 # Families: what a record's runs need (a SAC run: an engine and, on Ray, perhaps a GPU)
 POLICY_GRADIENT, SAC, SB3_BASELINE = "policy-gradient", "sac", "sb3"
 
@@ -29,13 +32,16 @@ class Algo:
     :param name: the config entry, CLI name, rl_zoo3 name and results row
     :param label: its label in results tables and figures (a tuned entry's states its rollout unit)
     :param family: ``POLICY_GRADIENT``, ``SAC`` or ``SB3_BASELINE``
-    :param cls: the class (a SAC record: None, the class comes from its ``engine``)
-    :param engine: the SAC engine, ``"sb3"`` or ``"sbx"`` (SAC records only)
+    :param cls: the class (a SAC record: None, the class comes from its ``engine``; a record of an optional extra's
+        class: None, the class is ``class_name`` of its engine's package)
+    :param engine: the engine, ``"sb3"`` or ``"sbx"`` (a SAC record's, or the package of ``class_name``)
     :param config: the packaged config file it reads (``zoo_configs/CONFIG.yml``); None: the class's defaults
     :param derives_from: the report's entry a tuned or other-engine record changes
     :param report: the report's performance mean and std, AUC mean and std, where it is the report's row
     :param log_interval: ``learn()``'s default ``log_interval`` in ``sb3-hopper train``
     :param sampler: rl_zoo3's hyperparameter sampler of the record (a key of ``sb3_hopper.zoo.SAMPLERS``)
+    :param class_name: the class of an optional extra's package (``engine``'s: SBX's ``CrossQ``), imported at its
+        first use, so that the registry loads without the extra
     """
 
     name: str
@@ -48,11 +54,17 @@ class Algo:
     report: tuple[float, float, float, float] | None = None
     log_interval: int = 100
     sampler: str | None = None
+    class_name: str | None = None
 
     @property
     def algo_class(self) -> type[BaseAlgorithm]:
-        """The class that trains this record."""
-        return sac_class(self.engine) if self.family == SAC else self.cls  # type: ignore[return-value]
+        """The class that trains this record (an optional extra's: imported here, or an ImportError naming the extra)."""
+        if self.family == SAC:
+            return sac_class(self.engine)
+        if self.class_name is not None:
+            package = require(_ENGINE_PACKAGES[self.engine], _ENGINE_EXTRAS[self.engine], f"the {self.name} entry")
+            return getattr(package, self.class_name)
+        return self.cls  # type: ignore[return-value]
 
 
 def _report(
@@ -116,13 +128,24 @@ _SB3 = (
 
 # SB3's PPO with rl_zoo3's own hyperparameters (zoo_configs/ppo_zoo.yml, copied from rl_zoo3's ppo.yml): the
 # same-protocol anchor of the benchmark beyond Hopper (docs/results/benchmark.md)
-_ZOO = (Algo("ppo_zoo", "SB3 PPO (rl_zoo3's hyperparameters)", SB3_BASELINE, stable_baselines3.PPO, config="ppo_zoo"),)
+# SBX's CrossQ with rl_zoo3's own hyperparameters (zoo_configs/crossq_zoo.yml, copied from rl_zoo3's crossq.yml, the
+# paper's settings): the same-protocol anchor of SAC at 100k steps (issue 47), on the SBX engine (the jax extra)
+_ZOO = (
+    Algo("ppo_zoo", "SB3 PPO (rl_zoo3's hyperparameters)", SB3_BASELINE, stable_baselines3.PPO, config="ppo_zoo"),
+    Algo("crossq_zoo", "SBX CrossQ (rl_zoo3's hyperparameters)", SB3_BASELINE, engine="sbx", config="crossq_zoo",
+         log_interval=10, class_name="CrossQ"),
+)  # fmt: skip
 
 REGISTRY: dict[str, Algo] = {algo.name: algo for algo in _REPORT + _TUNED + _ENGINES + _SB3 + _ZOO}
 # The report's rows, in its table's order
 REPORT_NAMES = tuple(algo.name for algo in _REPORT)
 # The names with a packaged config entry of their own engine (what rl_zoo3 accepts)
 CONFIG_NAMES = tuple(name for name, algo in REGISTRY.items() if algo.config is not None and algo.engine == "sb3")
+# The names whose record is the one of its config entry (what load_entry accepts): those, and the records of another
+# engine's class (crossq_zoo), but not NAME_sbx, which is the entry NAME on SBX (load_entry(NAME, engine="sbx"))
+ENTRY_NAMES = tuple(
+    name for name, algo in REGISTRY.items() if algo.config is not None and (algo.family != SAC or algo.engine == "sb3")
+)
 # The names `sb3-hopper train` accepts: those, and each SAC record of another engine (``NAME_sbx``: the entry ``NAME``
 # on its engine), so that every results row with a config entry is a name to train
 TRAIN_NAMES = tuple(name for name, algo in REGISTRY.items() if algo.config is not None)

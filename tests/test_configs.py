@@ -95,6 +95,36 @@ def test_an_rl_zoo3_entry_is_rl_zoo3s_own(algo, cls):
     assert REGISTRY[algo].algo_class is cls and REGISTRY[algo].family == SB3_BASELINE
 
 
+def test_the_crossq_anchor_is_rl_zoo3s_own_entry_on_sbx():
+    """crossq_zoo (issue 47's anchor) copies rl_zoo3 2.9.2's crossq.yml, trains SBX's CrossQ, says CrossQ, not SAC,
+    and is an entry of its own (load_entry, train) that the rl_zoo3 plugin leaves to rl_zoo3's own crossq."""
+    sbx = pytest.importorskip("sbx")
+    rl_zoo3 = pytest.importorskip("rl_zoo3")
+    record = REGISTRY["crossq_zoo"]
+    assert record.algo_class is sbx.CrossQ and "CrossQ" in record.label and "SAC" not in record.label
+    assert "crossq_zoo" in registry.ENTRY_NAMES and "crossq_zoo" in registry.TRAIN_NAMES
+    assert "crossq_zoo" not in registry.CONFIG_NAMES
+    if rl_zoo3.__version__ == "2.9.2":
+        theirs = yaml.safe_load((Path(rl_zoo3.__file__).parent / "hyperparams" / "crossq.yml").read_text())
+        ours = yaml.safe_load(config_path("crossq_zoo").read_text())
+        for env_id in [f"{task}-v4" for task in TASKS] + ["Pendulum-v1"]:
+            assert ours[env_id] == theirs[env_id], env_id
+    entry = load_entry("crossq_zoo", "Hopper-v4")
+    assert entry.hyperparams["policy_kwargs"]["net_arch"] == {"pi": [256, 256], "qf": [2048, 2048]}
+    # Built, not trained: JAX compiles its update for most of a minute (`sb3-hopper train crossq_zoo --env Pendulum-v1`
+    # trains it)
+    model = load_entry("crossq_zoo", "Pendulum-v1", overrides={"buffer_size": 1000}).make_model(seed=0)
+    assert isinstance(model, sbx.CrossQ) and model.policy_delay == 2 and model.learning_rate == 1e-3
+
+
+def test_a_record_of_an_extras_class_names_the_extra_when_it_is_missing(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "sbx", None)  # import sbx raises ImportError
+    with pytest.raises(ImportError, match=r"the crossq_zoo entry needs sbx: pip install \"sb3-hopper\[jax\]\""):
+        REGISTRY["crossq_zoo"].algo_class  # noqa: B018
+
+
 def test_the_ddpg_row_explores_with_rl_zoo3s_noise_and_is_an_extra_row():
     from sb3_hopper.experiments import EXTRA_ROWS
 
