@@ -268,9 +268,9 @@ TASK: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
-# Candidate changes for issue 48 (the model a run ends with at PPO's level): one change each on top of the task's own
-# entry (zoo_configs/<tuned>.yml for --env), screened on Walker2d-v4 first, where the fall is the largest. The order
-# names the folders (fixN): append only.
+# Candidate changes on top of the task's own entry (zoo_configs/<tuned>.yml for --env): for issue 48 (the model a run
+# ends with at PPO's level), screened on Walker2d-v4 first, where the fall is the largest, and for issue 47 (SAC at
+# 100k steps). The order names the folders (fixN): append only.
 KEEP: dict[str, dict[str, dict[str, Any]]] = {
     "gae_reinforce_tuned": {
         # Walker2d's median KL an update is 0.00038 and the curve swings by a thousand between evaluations: each
@@ -287,7 +287,25 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
         # run of the same seed, whose training this leaves unchanged (tests/test_update_options.py)
         "moving average of the weights acts (ema_decay 0.99)": {"ema_decay": 0.99},
     },
-}
+    # Issue 47 (SAC at the front at 100k steps): on SBX (--sac-backend sbx), Walker2d-v4 and Ant-v4 first, 2 seeds a
+    # variant; the task's entry is Hopper's on every task (zoo_configs/sac_tuned.yml)
+    "sac_tuned": {
+        # A one-seed probe on Hopper ended its last 3 evaluations at 2741 with auto alpha, 855 with the fixed 0.2
+        "alpha tuned automatically (target entropy -dim(A))": {"ent_coef": "auto"},
+        # Critics that keep their scale as the return grows (SBX's layer_norm), alone and with DroQ's dropout 0.01
+        # (Hiraoka et al., 2022): Ant falls below standing still once updates start, a sign of critic overestimation
+        "layer-normalised critics": {"policy_kwargs": "dict(net_arch=[256, 256], layer_norm=True)"},
+        "layer-normalised critics with dropout 0.01 (DroQ's critic)": {
+            "policy_kwargs": "dict(net_arch=[256, 256], layer_norm=True, dropout_rate=0.01)"},
+        # 3-step returns: the reward of three steps before the bootstrap (SBX's n_steps), a target that propagates
+        # faster in a short budget
+        "3-step returns": {"n_steps": 3},
+        # Fewer random steps first: 5,000 instead of 10,000, 5% of the budget
+        "5000 random steps, updates from step 5000": {"start_steps": 5000, "learning_starts": 5000},
+        "auto alpha and layer-normalised critics": {
+            "ent_coef": "auto", "policy_kwargs": "dict(net_arch=[256, 256], layer_norm=True)"},
+    },
+}  # fmt: skip
 
 
 def stability_variants(
