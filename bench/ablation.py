@@ -19,6 +19,13 @@ The SAC entry's screen runs on the engine ``--sac-backend`` names (its ``report`
     python bench/ablation.py sac_tuned --sac-backend sbx --timesteps 100000 --eval-freq 1000 --eval-episodes 20 \
         --final-episodes 50 --out docs/results/ablation_sac_100k
 
+``--screen keep`` runs the task's own entry (``--env``) and the candidate changes of issue 48 (a run that ends at
+PPO's level) and of issue 47 (SAC at 100k steps), one change each:
+
+    python bench/ablation.py gae_reinforce_tuned --screen keep --env Walker2d-v4 \
+        --out docs/results/keep_1m/Walker2d-v4/gae_reinforce_tuned --timesteps 1000000 --eval-freq 10000 \
+        --eval-episodes 10 --final-episodes 50 --diagnostics-freq 10000 --seeds 0 1
+
 All (variant, seed) runs share one pool of ``--workers`` processes (``reproduce``'s ``run_jobs``); a rerun
 skips the runs already there.
 """
