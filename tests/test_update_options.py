@@ -151,3 +151,89 @@ def test_a_model_without_them_saves_as_before(tmp_path):
     model.save(tmp_path / "model.zip")
     loaded = GAEReinforce.load(tmp_path / "model.zip", device="cpu")
     assert loaded.ema_policy is None and loaded.desired_kl is None and loaded.kl_lr_factor == 1.0
+
+
+@pytest.mark.parametrize("value", [0.0, -0.1, 1.5, float("nan"), False, "0.01"])
+def test_a_bad_tau_is_refused_by_name(value):
+    with pytest.raises(ValueError, match=r"tau=.* is invalid: expected a number in \(0, 1\]"):
+        _model(OneStepActorCritic, online=True, tau=value)
+
+
+class _Returns(BaseCallback):
+    """At each rollout's end: the rewards, returns, episode starts and the last observation, and the target critic's
+    values of that observation (computed here)."""
+
+    def __init__(self):
+        super().__init__()
+        self.seen = []
+
+    def _on_rollout_end(self) -> None:
+        buffer, model = self.model.rollout_buffer, self.model
+        last = th.as_tensor(self.locals["new_obs"])
+        with th.no_grad():
+            bootstrap = model.target_policy.predict_values(last).flatten().numpy()
+            own = model.policy.predict_values(last).flatten().numpy()
+        self.seen.append((buffer.rewards[0].copy(), buffer.returns[0].copy(), self.locals["dones"].copy(), bootstrap, own))
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def test_the_target_critic_bootstraps_the_one_step_return_and_follows_the_critic_by_tau():
+    """Online: the critic's target is r + gamma V_target(s') where the episode goes on (0 after a termination), with
+    the target's own values, not the critic's; after each update the target is (1 - tau) target + tau critic."""
+    tau = 0.05
+    record, returns = _Record(), _Returns()
+
+    class Target(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.target = []
+
+        def _on_rollout_start(self) -> None:
+            self.target.append(_parameters(self.model.target_policy))
+
+        def _on_step(self) -> bool:
+            return True
+
+    target = Target()
+    model = _model(OneStepActorCritic, online=True, tau=tau, gamma=0.9)
+    model.learn(60, callback=[record, returns, target])
+    differs = 0
+    for rewards, returned, dones, bootstrap, own in returns.seen:
+        np.testing.assert_allclose(returned, rewards + 0.9 * bootstrap * (1 - dones), rtol=1e-5, atol=1e-6)
+        differs += int(not np.allclose(bootstrap, own))
+    assert differs > 0  # the target's values are not the critic's
+    critic_ids = {id(param) for param in model.policy.critic_parameters()}
+    critic = [index for index, param in enumerate(model.policy.parameters()) if id(param) in critic_ids]
+    assert critic and len(critic) < len(list(model.policy.parameters()))
+    expected = [target.target[0][index] for index in critic]  # the copy starts as the critic
+    for step in range(1, len(target.target)):
+        weights = [record.parameters[step][index] for index in critic]
+        expected = [(1 - tau) * e + tau * w for e, w in zip(expected, weights, strict=True)]
+        for want, got in zip(expected, [target.target[step][index] for index in critic], strict=True):
+            np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6)
+    # The actor's half of the copy is never moved
+    actor = [index for index in range(len(target.target[0])) if index not in critic]
+    for index in actor:
+        np.testing.assert_array_equal(target.target[-1][index], target.target[0][index])
+
+
+def test_tau_1_is_no_target_critic():
+    """A target moved all the way at each update is the critic itself: the same training as without one."""
+    plain, hard = _Record(), _Record()
+    _model(GAEReinforce).learn(200, callback=plain)
+    _model(GAEReinforce, tau=1.0).learn(200, callback=hard)
+    for ours, theirs in zip(plain.parameters, hard.parameters, strict=True):
+        for a, b in zip(ours, theirs, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
+
+
+def test_the_target_critic_survives_save_load(tmp_path):
+    model = _model(OneStepActorCritic, online=True, tau=0.01)
+    model.learn(100)
+    model.save(tmp_path / "model.zip")
+    loaded = OneStepActorCritic.load(tmp_path / "model.zip", device="cpu")
+    assert loaded.tau == 0.01
+    for a, b in zip(_parameters(loaded.target_policy), _parameters(model.target_policy), strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -150,6 +150,10 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
     :param ema_decay: The decay, per update, of an exponential moving average of the policy's weights that
         ``predict`` uses, and so the evaluations and a saved model (None: the weights as trained). Training is
         unchanged: the rollouts and the updates use the trained weights, as without it
+    :param tau: The soft update coefficient ("Polyak update", between 0 and 1) of a target critic, a slowly moving
+        copy of the critic whose values bootstrap the returns (``V(s')`` at the rollout's cut and at a time-limit
+        truncation, as DDPG's and SAC's target networks); None: the critic bootstraps from itself. The baseline
+        ``V(s)`` of each step stays the critic's
     :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
         (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
     :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
@@ -209,6 +213,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         handle_timeout_termination: bool,
         desired_kl: float | None = None,
         ema_decay: float | None = None,
+        tau: float | None = None,
         rollout_buffer_class: type[PGRolloutBuffer] | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -254,6 +259,8 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             isinstance(ema_decay, (int, float)) and not isinstance(ema_decay, bool) and 0 < ema_decay < 1
         ):
             raise ValueError(f"ema_decay={shown(ema_decay)} is invalid: expected a number in (0, 1) or None")
+        if tau is not None and not (isinstance(tau, (int, float)) and not isinstance(tau, bool) and 0 < tau <= 1):
+            raise ValueError(f"tau={shown(tau)} is invalid: expected a number in (0, 1] or None (no target critic)")
         if rollout_buffer_kwargs is not None and not isinstance(rollout_buffer_kwargs, dict):
             raise ValueError(f"rollout_buffer_kwargs={shown(rollout_buffer_kwargs)} is invalid: expected a dict or None")
         taken = sorted(set(rollout_buffer_kwargs or {}) & set(_BUFFER_ARGUMENTS))
@@ -301,6 +308,9 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self.ema_decay = ema_decay
         # The moving average of the policy's weights that predict uses (built by _setup_model where ema_decay is set)
         self.ema_policy: PGActorCriticPolicy | None = None
+        self.tau = tau
+        # The policy whose critic is the target critic (built by _setup_model where tau is set; its actor is unused)
+        self.target_policy: PGActorCriticPolicy | None = None
         # Index of the current step in each env's episode, for the gamma ** t factor
         self._episode_steps: np.ndarray | None = None
         # The critic's gradient norm before clipping at its last step (None: not clipped), for the logger
@@ -387,6 +397,12 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             self.ema_policy.optimizer = None  # type: ignore[assignment]  # never stepped: it follows the policy
             self.ema_policy.requires_grad_(False)
             self.ema_policy.set_training_mode(False)
+        self.target_policy = None
+        if self.tau is not None:
+            self.target_policy = copy.deepcopy(self.policy)
+            self.target_policy.optimizer = None  # type: ignore[assignment]  # never stepped: it follows the critic
+            self.target_policy.requires_grad_(False)
+            self.target_policy.set_training_mode(False)
         self._maybe_recommend_cpu("PGActorCriticPolicy")
 
     def _setup_learn(
@@ -434,9 +450,11 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         obs_shape = rollout_buffer.obs_shape
         n_envs = rollout_buffer.n_envs
         batches = [rollout_buffer.observations_batch()] if step_values is None else []
-        batches += [_obs_batch(obs, 1, obs_shape) for _, _, obs in timeouts]
+        bootstrap = [_obs_batch(obs, 1, obs_shape) for _, _, obs in timeouts]
         if last_obs is not None:
-            batches.append(_obs_batch(last_obs, n_envs, obs_shape))
+            bootstrap.append(_obs_batch(last_obs, n_envs, obs_shape))
+        if self.target_policy is None:  # the critic's values of every row in one pass
+            batches += bootstrap
         engine = self.numpy_engine() if step_values is None else None
         if not batches:
             values_np = np.zeros(0, dtype=np.float32)
@@ -450,6 +468,12 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             with th.no_grad():
                 values = self.policy.predict_values(obs_as_tensor(_concatenate(batches), self.device)).flatten()  # type: ignore[arg-type]
             values_np = values.cpu().numpy()
+        if self.target_policy is not None and bootstrap:  # V(s') of the target critic, after the rows' V(s)
+            with th.no_grad():
+                observations = obs_as_tensor(_concatenate(bootstrap), self.device)  # type: ignore[arg-type]
+                target_values = self.target_policy.predict_values(observations).flatten().cpu().numpy()
+            values_np = np.concatenate([values_np, target_values.astype(values_np.dtype, copy=False)])
+            values = th.from_numpy(values_np)
         if step_values is None:
             n_steps = rollout_buffer.pos * n_envs
             rollout_buffer.set_values(values_np[:n_steps])
@@ -715,7 +739,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self.logger.record("train/critic_learning_rate", critic_learning_rate)
         if engine is not None:
             self._train_numpy(engine)
-            self._update_ema()
+            self._update_followers()
             return
 
         data = self.rollout_buffer.get()
@@ -762,7 +786,7 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
             data.old_values.cpu().numpy(),
             data.returns.cpu().numpy(),
         )
-        self._update_ema()
+        self._update_followers()
 
     def _adapt_learning_rate(self, before: Any, observations: PyTorchObs) -> None:
         """
@@ -783,13 +807,21 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self.logger.record("train/approx_kl", kl)
         self.logger.record("train/kl_lr_factor", self.kl_lr_factor)
 
-    def _update_ema(self) -> None:
-        """``ema_decay``'s step: the moving average of the policy's weights one update closer to the trained ones."""
-        if self.ema_policy is None or self.ema_decay is None:
-            return
+    def _update_followers(self) -> None:
+        """
+        After an update, the copies that follow the trained weights: ``ema_decay``'s moving average of the policy's
+        weights and ``tau``'s target critic, each one step closer (Polyak: ``copy += (1 - decay) (weights - copy)``,
+        ``target += tau (critic - target)``).
+        """
         with th.no_grad():
-            averaged: list[th.Tensor] = list(self.ema_policy.parameters())
-            th._foreach_lerp_(averaged, [param.detach() for param in self.policy.parameters()], 1.0 - self.ema_decay)
+            if self.ema_policy is not None and self.ema_decay is not None:
+                averaged: list[th.Tensor] = list(self.ema_policy.parameters())
+                trained = [param.detach() for param in self.policy.parameters()]
+                th._foreach_lerp_(averaged, trained, 1.0 - self.ema_decay)
+            if self.target_policy is not None and self.tau is not None:
+                target: list[th.Tensor] = list(self.target_policy.critic_parameters())
+                critic = [param.detach() for param in self.policy.critic_parameters()]
+                th._foreach_lerp_(target, critic, self.tau)
 
     def predict(
         self,
@@ -898,8 +930,11 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_critic_grad_norm", "_numpy_engine", "_pending", "ema_policy"]
+        excluded = ["_critic_grad_norm", "_numpy_engine", "_pending", "ema_policy", "target_policy"]
+        return [*super()._excluded_save_params(), *excluded]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         saved = ["policy", "policy.optimizer", "critic_optimizer"]
-        return [*saved, "ema_policy"] if self.ema_decay is not None else saved, []
+        saved += ["ema_policy"] if self.ema_decay is not None else []
+        saved += ["target_policy"] if self.tau is not None else []
+        return saved, []

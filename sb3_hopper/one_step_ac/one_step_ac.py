@@ -45,6 +45,8 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
         where it was above twice it (None: the learning rate as given)
     :param ema_decay: The decay, per update, of an exponential moving average of the policy's weights that
         ``predict`` uses, and so the evaluations and a saved model (None: the weights as trained); training is unchanged
+    :param tau: The soft update coefficient ("Polyak update", between 0 and 1) of a target critic whose values
+        bootstrap the returns (``V(s')`` at the rollout's cut and at a time-limit truncation); None: none
     :param rollout_buffer_class: Rollout buffer class to use. If ``None``, it will be automatically selected
         (``PGDictRolloutBuffer`` for Dict observations, else ``PGRolloutBuffer``); a subclass of ``PGRolloutBuffer``
     :param rollout_buffer_kwargs: Keyword arguments to pass to the rollout buffer on creation
@@ -88,6 +90,7 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
         handle_timeout_termination: bool = True,
         desired_kl: float | None = None,
         ema_decay: float | None = None,
+        tau: float | None = None,
         rollout_buffer_class: type[PGRolloutBuffer] | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -122,6 +125,7 @@ class OneStepActorCritic(PolicyGradientAlgorithm):
             handle_timeout_termination=handle_timeout_termination,
             desired_kl=desired_kl,
             ema_decay=ema_decay,
+            tau=tau,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,
