@@ -239,6 +239,13 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
             "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
             "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
             "ema_decay": 0.9999},
+        # The critic's one-step target r + gamma V(s') moves with every update of the critic it trains (4 steps an
+        # update, 62,500 updates in 1M steps): V(s') from a Polyak-averaged copy instead (DDPG's and SAC's target
+        # network, tau 0.005: about the last 200 updates), the baseline V(s) still the critic's
+        "fix10, a target critic bootstraps the TD target (tau 0.005)": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
+            "tau": 0.005},
     },
 }  # fmt: skip
 
