@@ -4,7 +4,7 @@ and the PPO anchor, all under one protocol, beside the public numbers with their
     python bench/benchmark.py    # docs/results/benchmark.md, each folder's table and figure, README.md's table
 
 Every cell comes from a committed ``reproduce`` folder, ``docs/results/benchmark_1m/ENV`` (its ``README.md`` gives the
-commands): the runs its table counts (``sb3_hopper.experiments.folder.scan``). A row without runs says so. The v5
+commands): the runs its table counts (``sb3_hopper.experiments.judge.scan``). A row without runs says so. The v5
 check rows come from ``docs/results/benchmark_1m/ENV-v5``.
 """
 

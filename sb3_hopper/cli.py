@@ -37,7 +37,7 @@ from sb3_hopper.common.extras import require
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
-from sb3_hopper.experiments.folder import check_rebuildable
+from sb3_hopper.experiments.judge import check_rebuildable, check_statistics, resumable, statistics_of
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
 from sb3_hopper.experiments.ray_backend import reproduce_ray
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table, write_train_log_plots
@@ -404,7 +404,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     progress_bar = use_progress_bar(sys.stdout, hidden=args.no_progress_bar)
     log_formats = formats if args.verbose > 0 else formats[1:]
     try:
-        result = run(spec, run_dir, verbose=args.verbose, log_formats=log_formats, progress_bar=progress_bar)
+        result = run(spec, run_dir, verbose=args.verbose, log_formats=log_formats, progress_bar=progress_bar, resume=resumable)
     except BaseException:
         # Failed before writing anything (a bad argument found while building): no half-made run folder is left.
         # rmdir removes only an empty folder: a run that wrote something keeps it all
@@ -451,52 +451,12 @@ def _load_run(
     return model, entry, options, run_dir
 
 
-def _statistics(model_path: Path) -> Path:
-    """The VecNormalize statistics saved with the weights of ``model_path`` (AUCEvalCallback saves the best weights'
-    beside them as ``best_model_vecnormalize.pkl``; a run's final weights have ``vecnormalize.pkl``)."""
-    name = "best_model_vecnormalize.pkl" if model_path.name == "best_model.zip" else "vecnormalize.pkl"
-    return model_path.parent / name
-
-
-def _normalizes(entry: ZooEntry) -> bool:
-    """Whether the run of ``entry`` normalizes its observations (its ``normalize``, as its config.yml records it): its
-    models then act on observations normalised by the VecNormalize statistics saved beside them."""
-    return entry.normalize is not None and bool(entry.normalize.get("norm_obs", True))
-
-
-def _check_statistics(command: str, entry: ZooEntry, model_path: Path, statistics: Path, raw_observations: bool) -> bool:
-    """
-    Check that the model ``model_path`` of a run that normalizes its observations has its ``statistics``: scored or
-    rendered without them, it would act on raw observations and get another return than its own, without a word. With
-    ``raw_observations`` (``--raw-observations``) that is asked for on purpose: a warning line on stderr says so. A run
-    that does not normalize needs no statistics.
-
-    :return: whether the model is scored on raw observations that its run normalizes
-    :raises ConfigError: the statistics file is missing (one line naming it and its model)
-    """
-    if not _normalizes(entry):
-        return False
-    if raw_observations:
-        done = "rendered and scored" if command == "record" else "scored"
-        _tell(
-            f"sb3-hopper {command}: warning: --raw-observations: {model_path} is {done} on raw observations, not on "
-            f"those normalised by the VecNormalize statistics it was trained with ({statistics}): not the run's score"
-        )
-        return True
-    if not statistics.is_file():
-        raise ConfigError(
-            f"{str(statistics)!r} is missing: it holds the VecNormalize statistics of {str(model_path)!r}, whose run "
-            "normalizes its observations (config.yml: normalize), and without them the model would be scored on raw "
-            "observations, not its own: put the file back, or give --raw-observations to score it so on purpose"
-        )
-    return False
-
-
 def _frozen_env(entry: ZooEntry, options: RunOptions, statistics: Path, seed: int, raw: bool = False) -> VecEnv:
     """
     One evaluation env of ``entry``: where the run normalizes, ``VecNormalize`` with the saved ``statistics`` (checked
-    by :func:`_check_statistics`), frozen; ``raw``: without ``VecNormalize``, the observations as the env gives them.
-    A statistics file beside a run that does not normalize is not read: its config.yml is the record.
+    by :func:`~sb3_hopper.experiments.judge.check_statistics`), frozen; ``raw``: without ``VecNormalize``, the
+    observations as the env gives them. A statistics file beside a run that does not normalize is not read: its
+    config.yml is the record.
     """
     if raw:
         return entry.make_env(seed, n_envs=1, normalize=False, options=options)
@@ -512,8 +472,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """``sb3-hopper evaluate``: mean and std of the return of a saved model, per seed and overall."""
     model, entry, options, run_dir = _load_run(args.path, args.device, args.trust)
     model_path = args.path if args.path.suffix == ".zip" else run_dir / "model.zip"
-    statistics = _statistics(model_path)
-    raw = _check_statistics("evaluate", entry, model_path, statistics, args.raw_observations)
+    statistics = statistics_of(model_path)
+    raw = check_statistics("evaluate", entry, model_path, statistics, args.raw_observations, warn=_tell)
     per_seed = {}
     for seed in args.seeds:
         env = _frozen_env(entry, options, statistics, seed, raw=args.raw_observations)
@@ -555,8 +515,8 @@ def record(args: argparse.Namespace) -> dict[str, Any]:
     model_path = args.path if args.path.suffix == ".zip" else run_dir / name
     if not video.is_mujoco(entry.env_id):
         raise ConfigError(f"`record` renders MuJoCo envs offscreen: {entry.env_id} is not one")
-    statistics = _statistics(model_path)
-    raw = _check_statistics("record", entry, model_path, statistics, args.raw_observations)
+    statistics = statistics_of(model_path)
+    raw = check_statistics("record", entry, model_path, statistics, args.raw_observations, warn=_tell)
     # The entry's own camera, if any, gives way to --camera's (free: none)
     env_kwargs = {key: value for key, value in entry.env_kwargs.items() if key not in ("camera_name", "camera_id")}
     camera = video.pick_camera(args.camera, entry.env_id, video.camera_names(entry.env_id, env_kwargs))

@@ -15,6 +15,10 @@
 
 Evaluation envs: the periodic ones from ``seed + 10_000`` on, the final ones from ``seed + 20_000`` on,
 ``eval_envs`` of them at once (one an episode at most).
+
+This module builds, trains and writes one run; whether the files a run rests on are what they claim (a checkpoint to
+resume from, a run to reuse) is judged in :mod:`sb3_hopper.experiments.judge`, which :func:`run` is given as its
+``resume`` judge (this layer imports nothing of the experiments layer).
 """
 
 import contextlib
@@ -24,7 +28,7 @@ import os
 import signal
 import time
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -89,7 +93,8 @@ class RunSpec:
     :param diagnostics_freq: timesteps between measurements of an on-policy update into ``diagnostics.csv``
         (:class:`~sb3_hopper.callbacks.PolicyDiagnosticsCallback`; 0: none); it only measures, the run trains the same
     :param checkpoint_freq: timesteps between checkpoints of the run (:mod:`sb3_hopper.callbacks.checkpoint`; 0:
-        none): a run stopped mid-way resumes from its last one when it is run again into the same folder
+        none): a run stopped mid-way resumes from its last one when it is run again into the same folder (with
+        :func:`run`'s ``resume`` judge)
     :param trusted: packages whose classes the entry's ``env_wrapper`` / ``callback`` may name, besides the defaults
     """
 
@@ -116,10 +121,6 @@ class RunSpec:
         return registry.on_engine(self.algo, self.options.engine)
 
 
-# Fields of a run's record that do not change what it measures: not compared when a run is reused
-UNCOMPARED = ("log_interval", "diagnostics_freq", "checkpoint_freq", "trusted")
-
-
 def spec_record(spec: RunSpec) -> dict[str, Any]:
     """
     What a run was made under, as its ``result.json`` records it (``spec``): every field of ``spec`` as JSON values,
@@ -128,54 +129,6 @@ def spec_record(spec: RunSpec) -> dict[str, Any]:
     record = asdict(spec)
     record["config"] = str(Path(spec.config).resolve()) if spec.config else None
     return json.loads(json.dumps(record, default=repr))
-
-
-def record_differences(recorded: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
-    """The fields in which a run's recorded spec differs from the one wanted (``UNCOMPARED`` and the device aside)."""
-    differences = []
-    for key in sorted(set(recorded) | set(wanted)):
-        if key in UNCOMPARED:
-            continue
-        old, new = recorded.get(key), wanted.get(key)
-        if key == "options":
-            old, new = ({k: v for k, v in (value or {}).items() if k != "device"} for value in (old, new))
-        if old != new:
-            differences.append(f"{key}: {old!r} -> {new!r}")
-    return differences
-
-
-def entry_changes(folder: Path, spec: RunSpec) -> dict[str, tuple[Any, Any]]:
-    """
-    The keys in which the entry a run was made with (its ``config.yml``'s ``hyperparams``) differs from the entry as it
-    reads now, with the run's value and today's: a config file edited since the run, which its recorded spec (that
-    names the entry, not its keys) misses. A run without ``config.yml`` (made before it was written) is not compared.
-
-    :raises ConfigError: the run's ``config.yml`` is unreadable
-    """
-    path = folder / "config.yml"
-    if not path.is_file():
-        return {}
-    try:
-        recorded = yaml.safe_load(path.read_text())["hyperparams"]
-    except (yaml.YAMLError, TypeError, KeyError) as error:
-        raise ConfigError(f"config.yml is unreadable ({type(error).__name__})") from None
-    entry = load_spec_entry(spec)
-    # Through YAML as config.yml was written, so that a value compares as the record holds it
-    wanted = yaml.safe_load(yaml.safe_dump(dict(entry.raw) if entry is not None else {}, sort_keys=False))
-    return {
-        key: (recorded.get(key), wanted.get(key))
-        for key in sorted(set(recorded) | set(wanted), key=str)
-        if key != "n_timesteps" and recorded.get(key) != wanted.get(key)
-    }
-
-
-def entry_differences(folder: Path, spec: RunSpec) -> list[str]:
-    """:func:`entry_changes` as sentences (``entry key gamma: 0.5 -> 0.99``; an unreadable ``config.yml`` says so)."""
-    try:
-        changes = entry_changes(folder, spec)
-    except ConfigError as error:
-        return [str(error)]
-    return [f"entry key {key}: {old!r} -> {new!r}" for key, (old, new) in changes.items()]
 
 
 def accepted_overrides(algo: str, overrides: dict[str, Any]) -> dict[str, Any]:
@@ -322,36 +275,6 @@ def _marked_if_interrupted(folder: Path, model: BaseAlgorithm) -> Iterator[None]
         raise
 
 
-def resumable(folder: Path, spec: RunSpec) -> tuple[Path, dict[str, Any]] | None:
-    """
-    The run folder's last checkpoint and its record (:mod:`sb3_hopper.callbacks.checkpoint`), where it is one of this
-    spec's run, made under the same spec and entry; None where the folder holds none or one of another run.
-
-    The record is taken at its files' word, not its own (:func:`~sb3_hopper.callbacks.checkpoint.inspect`, from cheap
-    reads: no model is loaded): ``timesteps`` are those its ``model.zip`` trained, ``finished`` only at the budget (a
-    record that says more is corrected, with a warning). A checkpoint that cannot be resumed from (a file missing,
-    unreadable or of another moment, an unreadable ``checkpoint.json``) comes with ``broken`` (what is wrong),
-    ``timesteps`` 0 and ``finished`` False: :func:`run` sets it aside and starts again from the last whole state.
-    """
-    found = checkpoint.find(folder)
-    if found is None:
-        return None
-    manifest = checkpoint.read(found)
-    if manifest is None:
-        return found, checkpoint.broken_record("checkpoint.json is missing, unreadable or not a checkpoint's")
-    recorded = manifest.get("spec")
-    recorded = recorded if isinstance(recorded, dict) else {}  # typed garbage: no spec, of no run
-    if record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec):
-        return None
-    entry = load_spec_entry(spec)
-    budget = spec.timesteps or (entry.n_timesteps if entry is not None else None)
-    off_policy = issubclass(spec.record.algo_class, OffPolicyAlgorithm)
-    try:
-        return found, checkpoint.inspect(found, manifest, budget, spec.eval_freq, spec.eval_at_start, off_policy)
-    except checkpoint.BrokenCheckpoint as problem:
-        return found, checkpoint.broken_record(str(problem))
-
-
 def _interruption(path: Path) -> dict[str, Any] | None:
     """What ``interrupted.json`` recorded of the stop a run resumes after (None: none); one that is not a record (cut
     short by a kill, edited) is said so, rather than failing every rerun."""
@@ -374,10 +297,24 @@ def _interruption(path: Path) -> dict[str, Any] | None:
     return record
 
 
-def _another_run(folder: Path) -> ConfigError:
+# The judge of a run folder's checkpoint (sb3_hopper.experiments.judge.resumable): the checkpoint to resume from and
+# its record (``broken`` where it cannot be resumed from), or None where the folder holds none or one of another run
+Resume = Callable[[Path, RunSpec], tuple[Path, dict[str, Any]] | None]
+
+
+def _not_resumed(folder: Path, judged: bool) -> ConfigError:
+    """Why a run is not trained into ``folder``, which holds a checkpoint: its judge found it another run's
+    (``judged``), or no judge was given to check it. Nothing in ``folder`` is overwritten."""
+    found = checkpoint.find(folder)
+    if judged:
+        return ConfigError(
+            f"{folder} holds a checkpoint of another run (another spec or entry): give another folder, or remove "
+            f"{found} to train this one from the start"
+        )
     return ConfigError(
-        f"{folder} holds a checkpoint of another run (another spec or entry): give another folder, or remove "
-        f"{checkpoint.find(folder)} to train this one from the start"
+        f"{folder} holds a checkpoint ({found}) and run() was given no judge of it: pass "
+        "resume=sb3_hopper.experiments.judge.resumable to resume from it where it is this run's, or remove it to train "
+        "this run from the start"
     )
 
 
@@ -388,6 +325,8 @@ def run(
     verbose: int = 0,
     log_formats: Sequence[str] = (),
     progress_bar: bool = False,
+    *,
+    resume: Resume | None = None,
 ) -> dict[str, Any]:
     """
     Build, train and evaluate one run into ``folder`` (made once the model is built); return its result, also written
@@ -400,10 +339,12 @@ def run(
     folder is marked ``interrupted.json``. ``config.yml``, the models, ``interrupted.json`` and ``result.json`` are
     written whole or not at all: a write that fails (a full disk) raises an OSError naming the file and keeps the file
     of before. With ``spec.checkpoint_freq`` the run writes checkpoints into ``folder``; a run into a folder that holds
-    one of the same spec resumes from it (:func:`resumable`), and its ``result.json`` records where (``resumed``). A
+    one resumes from the checkpoint that ``resume`` gives, and its ``result.json`` records where (``resumed``). A
     checkpoint that cannot be resumed from (a file missing, unreadable, of another moment or of another run) is set aside
     as ``checkpoint.broken-N`` (kept, with a warning naming what is wrong, and never counted as a resumption) and the
-    run goes on from the whole checkpoint before it, or from the start (the stopped run's files go with it).
+    run goes on from the whole checkpoint before it (``resume`` is asked again), or from the start (the stopped run's
+    files go with it). A folder that holds a checkpoint is refused with a ConfigError, before anything is written,
+    where ``resume`` is None or finds it another run's.
 
     :param spec: what to train and how to measure it
     :param folder: the run folder (made here if it is not there, after the model is built: a bad argument leaves none
@@ -412,6 +353,10 @@ def run(
     :param verbose: SB3 verbosity of the model and the evaluation callback
     :param log_formats: formats of the SB3 logger writing into ``folder`` (e.g. ``("stdout", "csv")``; none: SB3's default)
     :param progress_bar: SB3's progress bar
+    :param resume: the judge of the folder's checkpoint, called with ``folder`` and ``spec``: the checkpoint to resume
+        from and its record (``broken``: what makes it one to set aside), or None where the folder holds none or one of
+        another run (:func:`sb3_hopper.experiments.judge.resumable`, which ``train`` and ``reproduce`` give). None: no
+        judge, and a folder that holds a checkpoint is refused
     """
     try:
         entry, env, model = build(spec, verbose)
@@ -431,39 +376,44 @@ def run(
         )
     if not isinstance(spec.checkpoint_freq, int) or spec.checkpoint_freq < 0:
         raise ConfigError(f"checkpoint_freq={spec.checkpoint_freq!r} is invalid: expected an integer >= 0 (0: none)")
-    resume = resumable(folder, spec) if folder.is_dir() else None
-    if resume is None and folder.is_dir() and checkpoint.find(folder) is not None:
-        raise _another_run(folder)
+    point = None  # the checkpoint resumed from, and its record
+    if folder.is_dir() and checkpoint.find(folder) is not None:  # never trained over: resumed, or refused
+        if resume is None:
+            raise _not_resumed(folder, judged=False)
+        point = resume(folder, spec)
+        if point is None:
+            raise _not_resumed(folder, judged=True)
     aside = None
-    while resume is not None:  # the last checkpoint that loads whole; each broken one set aside (kept), then the next
+    while point is not None:  # the last checkpoint that loads whole; each broken one set aside (kept), then the next
         try:
-            if "broken" in resume[1]:
-                raise checkpoint.BrokenCheckpoint(resume[1]["broken"])
-            model, env = checkpoint.restore_model(resume[0], model, env, spec.options.device, spec.seed, timesteps)
+            if "broken" in point[1]:
+                raise checkpoint.BrokenCheckpoint(point[1]["broken"])
+            model, env = checkpoint.restore_model(point[0], model, env, spec.options.device, spec.seed, timesteps)
             break
         except checkpoint.BrokenCheckpoint as problem:
-            broken, aside = resume[0], checkpoint.set_aside(resume[0])
+            broken, aside = point[0], checkpoint.set_aside(point[0])
             env.close()
             entry, env, model = build(spec, verbose)  # fresh: a failed load may have seeded its envs
-            resume = resumable(folder, spec)
-            if resume is None and checkpoint.find(folder) is not None:
-                raise _another_run(folder) from None
+            assert resume is not None  # a checkpoint was judged
+            point = resume(folder, spec)
+            if point is None and checkpoint.find(folder) is not None:
+                raise _not_resumed(folder, judged=True) from None
             warnings.warn(
                 f"{broken}: {problem}; set aside as {aside}, and the run "
-                + (f"resumes from {resume[0]}" if resume is not None else "starts again from the start"),
+                + (f"resumes from {point[0]}" if point is not None else "starts again from the start"),
                 checkpoint.CheckpointWarning,
                 stacklevel=2,
             )
-    if aside is not None and resume is None:  # from scratch: the stopped run's files go with its checkpoint
+    if aside is not None and point is None:  # from scratch: the stopped run's files go with its checkpoint
         checkpoint.set_aside_run(folder, aside)
     resumed: list[dict[str, Any]] = []
     seconds_before = 0.0
-    if resume is not None:
-        saved, manifest = resume
+    if point is not None:
+        saved, manifest = point
         seconds_before = float(manifest.get("train_seconds", 0.0))
         stopped = folder / "interrupted.json"
         resumed = [*manifest.get("resumed", []), {
-            "timesteps": int(model.num_timesteps),  # its model's count (checkpoint.inspect): not the record's word
+            "timesteps": int(model.num_timesteps),  # its model's count (the judge's inspection): not the record's word
             "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "interrupted": _interruption(stopped),
         }]  # fmt: skip
@@ -497,8 +447,8 @@ def run(
         if isinstance(model, OffPolicyAlgorithm):  # SAC's alpha and losses, every TRAIN_LOG_FREQ steps
             train_log = TrainLogCallback(TRAIN_LOG_FREQ, log_path=str(folder))
             all_callbacks.append(train_log)
-        if resume is not None:  # the folder and the callbacks as they were at the checkpoint
-            checkpoint.restore_run(resume[0], folder, evaluation, diagnostics, resume[1], train_log)
+        if point is not None:  # the folder and the callbacks as they were at the checkpoint
+            checkpoint.restore_run(point[0], folder, evaluation, diagnostics, point[1], train_log)
         if spec.checkpoint_freq:
             manifest = {"spec": spec_record(spec), "resumed": resumed}
             all_callbacks.append(
@@ -515,7 +465,7 @@ def run(
                     timesteps - model.num_timesteps,  # all of it, or what a resumed run has left
                     callback=CallbackList(all_callbacks),
                     log_interval=spec.log_interval or spec.record.log_interval,
-                    reset_num_timesteps=resume is None,
+                    reset_num_timesteps=point is None,
                     progress_bar=progress_bar,
                 )
         except BaseException as error:  # Ctrl-C, a stop signal, or an error such as a NaN loss: keep what was trained

@@ -1,5 +1,6 @@
 """The layers of docs/architecture.md hold: the foundation imports nothing above it, no module imports in a cycle,
-and names are told apart by the registry, not by string conventions."""
+names are told apart by the registry, not by string conventions, and the rules that judge a result's files live in
+one module."""
 
 import ast
 from pathlib import Path
@@ -103,3 +104,47 @@ def test_no_module_imports_by_name_at_run_time():
     """An sb3_hopper module named in a string (importlib) escapes the layering checks above: none is."""
     for module, path in _modules().items():
         assert 'import_module("sb3_hopper' not in path.read_text(), module
+
+
+# The rules that decide whether a file a result rests on is what it claims (docs/architecture.md, "Where each rule
+# lives"): defined in sb3_hopper/experiments/judge.py, and nowhere else in the package
+JUDGE = "sb3_hopper.experiments.judge"
+RULES = (
+    "UNCOMPARED", "record_differences", "entry_changes", "entry_differences",  # a run's spec and entry
+    "trained_timesteps", "_record_problem", "_curve_problem", "_csv_problem", "inspect_checkpoint", "broken_record",
+    "resumable", "steps_left",  # a checkpoint, not taken at its word; budgets
+    "MISSING_CONFIG", "REQUIRED_KEYS", "OPTIONAL_KEYS", "load_result", "identity_problem", "_entry_of", "read_run",
+    "whole_work",  # a run folder's files and identity
+    "read_record", "record_protocol", "differences", "check_protocol_change", "made_under_another",  # protocol
+    "check_ours", "check_rebuildable", "check_links",  # a folder of ours, no link out of it
+    "scan", "_check_entries",  # what a table counts
+    "statistics_of", "normalizes", "check_statistics",  # a model's VecNormalize statistics
+)  # fmt: skip
+
+
+def _defined(path: Path) -> set[str]:
+    """The names a module defines at its top level: functions, classes, assigned names."""
+    names = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, ast.Assign):
+            names.update(target.id for target in node.targets if isinstance(target, ast.Name))
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            names.add(node.target.id)
+    return names
+
+
+def test_the_rules_live_in_the_judge_alone():
+    modules = _modules()
+    assert not set(RULES) - _defined(modules[JUDGE]), "a rule missing from judge.py"
+    for module, path in modules.items():
+        if module != JUDGE:
+            assert not set(RULES) & _defined(path), f"{module} defines a rule of the judge's"
+
+
+def test_one_run_imports_nothing_of_the_experiments_layer():
+    """run.py builds, trains and writes a run; it is given its judge (``run(resume=...)``), never imports it."""
+    imported = _imports(PACKAGE / "run.py", type_checking=True)
+    assert not [module for module in imported if module.startswith("sb3_hopper.experiments")]
+    assert _layer("sb3_hopper.run") < _layer(JUDGE)

@@ -15,6 +15,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hopper.callbacks import checkpoint
 from sb3_hopper.common.config import ConfigError
+from sb3_hopper.experiments.judge import resumable
 from sb3_hopper.run import RunSpec, run
 
 PENDULUM = str(Path(__file__).parent / "pendulum.yml")
@@ -55,7 +56,7 @@ def test_a_stopped_run_resumes_from_its_checkpoint_and_its_curve_continues(tmp_p
     assert dead_curve.max() == 1000  # evaluated after the checkpoint: dropped, and made again by the resumed run
 
     seen = _Seen()
-    result = run(_spec(algo), folder, callbacks=[seen])
+    result = run(_spec(algo), folder, callbacks=[seen], resume=resumable)
     assert seen.start[0] == 800
     if algo == "sac_auto":
         assert seen.start[1] == 800  # the replay buffer of the checkpoint, every transition before it
@@ -97,7 +98,7 @@ def test_the_curve_before_the_checkpoint_is_the_uninterrupted_runs(tmp_path):
     assert whole["resumed"] == []
     with pytest.raises(KeyboardInterrupt):
         run(_spec(), tmp_path / "stopped", callbacks=[InterruptAt(1000)])
-    run(_spec(), tmp_path / "stopped")
+    run(_spec(), tmp_path / "stopped", resume=resumable)
     curves = [np.load(tmp_path / name / "evaluations.npz") for name in ("whole", "stopped")]
     # The same seed: the same evaluations up to the checkpoint (800), the resumed run's own after it
     np.testing.assert_array_equal(curves[0]["timesteps"], curves[1]["timesteps"])
@@ -116,12 +117,12 @@ def test_a_checkpoint_is_written_whole(tmp_path, monkeypatch):
 
     monkeypatch.setattr(checkpoint, "_fsynced", dies)
     with pytest.raises(KeyboardInterrupt):
-        run(_spec(), folder)
+        run(_spec(), folder, resume=resumable)
     monkeypatch.undo()
     # The checkpoint of before is whole and still the one found; the one being written is not taken
     assert checkpoint.read(checkpoint.find(folder))["timesteps"] == 400
     assert checkpoint.read(folder / "checkpoint.tmp")["timesteps"] == 800
-    result = run(_spec(), folder)
+    result = run(_spec(), folder, resume=resumable)
     # Resumed from 400 twice (the second call's work after it is lost with it): each resumption and its stop recorded
     assert [entry["timesteps"] for entry in result["resumed"]] == [400, 400]
     assert [entry["interrupted"]["timesteps"] for entry in result["resumed"]] == [500, 800]
@@ -134,7 +135,7 @@ def test_a_checkpoint_between_its_two_renames_is_found(tmp_path):
         run(_spec(), folder, callbacks=[InterruptAt(500)])
     os.replace(folder / "checkpoint", folder / "checkpoint.old")  # killed after the first rename
     assert checkpoint.find(folder) == folder / "checkpoint.old"
-    assert run(_spec(), folder)["resumed"][0]["timesteps"] == 400
+    assert run(_spec(), folder, resume=resumable)["resumed"][0]["timesteps"] == 400
 
 
 def test_a_checkpoint_of_another_run_is_refused(tmp_path):
@@ -142,8 +143,25 @@ def test_a_checkpoint_of_another_run_is_refused(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run(_spec(), folder, callbacks=[InterruptAt(500)])
     with pytest.raises(ConfigError, match="holds a checkpoint of another run"):
-        run(_spec(seed=1), folder)
+        run(_spec(seed=1), folder, resume=resumable)
     assert checkpoint.find(folder) is not None  # nothing removed
+
+
+def test_a_run_given_no_judge_refuses_a_folder_that_holds_a_checkpoint_and_resumes_with_one(tmp_path):
+    folder = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        run(_spec(), folder, callbacks=[InterruptAt(1000)])
+
+    def files():
+        return {path.relative_to(folder): path.read_bytes() for path in folder.rglob("*") if path.is_file()}
+
+    before = files()
+    said = r"holds a checkpoint \(.*checkpoint\) and run\(\) was given no judge of it: pass resume=sb3_hopper\.experiments"
+    with pytest.raises(ConfigError, match=said):
+        run(_spec(), folder)
+    assert files() == before  # nothing overwritten, nothing removed
+    result = run(_spec(), folder, resume=resumable)  # the judge: resumed from its checkpoint, as before
+    assert [entry["timesteps"] for entry in result["resumed"]] == [800] and result["timesteps"] == 1200
 
 
 def test_checkpoint_freq_is_checked():
@@ -193,10 +211,10 @@ def test_a_run_stopped_in_its_final_evaluation_keeps_its_training(tmp_path, algo
     if algo == "sac_auto":
         assert not (checkpoint.find(folder) / "replay_buffer.pkl").exists()  # it trains no more: no buffer written
     with pytest.raises(run_module.Interrupted):  # stopped in that evaluation again: both resumptions are kept
-        run(_spec(algo), folder)
+        run(_spec(algo), folder, resume=resumable)
     monkeypatch.setattr(run_module, "evaluate_policy", evaluate)
     seen = _Seen()
-    result = run(_spec(algo), folder, callbacks=[seen])
+    result = run(_spec(algo), folder, callbacks=[seen], resume=resumable)
     assert seen.start is None  # no learn() again: straight to the final evaluation
     assert len(result["resumed"]) == 2
     for resumed in result["resumed"]:

@@ -14,6 +14,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from test_checkpoint import _Seen, _spec  # the same tiny Pendulum runs
 
 from sb3_hopper.callbacks import checkpoint
+from sb3_hopper.experiments.judge import resumable
 from sb3_hopper.run import run
 
 CURVE = list(range(0, 1201, 200))  # the evaluations of a whole run of 1200 steps
@@ -33,7 +34,7 @@ class _StopAt(BaseCallback):
 def _stopped(folder, algo="gae_reinforce", at=1000, **kwargs):
     """A run stopped by Ctrl-C at ``at``: its checkpoint is the one of the multiple of 400 before."""
     with pytest.raises(KeyboardInterrupt):
-        run(_spec(algo, **kwargs), folder, callbacks=[InterruptAt(at)])
+        run(_spec(algo, **kwargs), folder, callbacks=[InterruptAt(at)], resume=resumable)
     return folder / "checkpoint"
 
 
@@ -57,7 +58,7 @@ def test_a_checkpoint_claimed_finished_short_of_its_budget_trains_the_rest(tmp_p
     _edit(saved, finished=True, timesteps=1200)  # its word: the whole budget trained; its model has 800 steps
     seen = _Seen()
     with pytest.warns(UserWarning, match=r"checkpoint\.json.*1200.*model\.zip.*800"):
-        result = run(_spec(algo), folder, callbacks=[seen])
+        result = run(_spec(algo), folder, callbacks=[seen], resume=resumable)
     assert seen.start[0] == 800  # trained on from what was trained, not scored as whole
     if algo == "sac_auto":
         assert seen.start[1] == 800
@@ -83,7 +84,7 @@ def test_a_run_stopped_by_its_callback_short_of_its_budget_resumes_with_its_buff
     monkeypatch.setattr(run_module, "evaluate_policy", evaluate)
     seen = _Seen()
     with pytest.warns(UserWarning, match=r"finished.*600.*1200"):
-        result = run(_spec("sac_auto"), folder, callbacks=[seen])
+        result = run(_spec("sac_auto"), folder, callbacks=[seen], resume=resumable)
     # The step whose callback ended learn() is counted, its transition not stored (SB3's order): 599 of 600
     assert seen.start == (600, 599) and result["timesteps"] == 1200
 
@@ -117,7 +118,7 @@ def test_a_broken_checkpoint_is_set_aside_and_the_run_starts_again(tmp_path, alg
     damaged = (saved / name).read_bytes() if how == "truncated" else None
     said = rf"{re.escape(str(folder / 'checkpoint'))}: .*{name}.*set aside as .*checkpoint\.broken-1"
     with pytest.warns(UserWarning, match=said):
-        result = run(_spec(algo), folder)
+        result = run(_spec(algo), folder, resume=resumable)
     assert result["timesteps"] == 1200 and result["resumed"] == []  # from scratch: no failed try counted
     assert result["evaluations"] == 7 and _curve(folder) == CURVE
     aside = folder / "checkpoint.broken-1"
@@ -141,7 +142,7 @@ def test_a_broken_checkpoint_falls_back_to_the_older_whole_one(tmp_path):
     shutil.copytree(tmp_path / "older", folder / "checkpoint.old")  # as between the renames of a later one
     _truncate(folder / "checkpoint" / "model.zip")
     with pytest.warns(UserWarning, match=r"model\.zip"):
-        result = run(_spec(), folder)
+        result = run(_spec(), folder, resume=resumable)
     # Resumed once, from 400 (the try from the broken one is no resumption), its stop at 1000 recorded
     assert [(entry["timesteps"], entry["interrupted"]["timesteps"]) for entry in result["resumed"]] == [(400, 1000)]
     assert result["timesteps"] == 1200 and _curve(folder) == CURVE
@@ -155,7 +156,7 @@ def test_a_checkpoint_of_another_seed_under_a_forged_spec_is_not_resumed(tmp_pat
     manifest = json.loads((one / "checkpoint" / "checkpoint.json").read_text())
     _edit(one / "checkpoint", spec={**manifest["spec"], "seed": 1})
     with pytest.warns(UserWarning, match=r"model\.zip.*seed 0.*not 1"):
-        result = run(_spec(seed=1), one)
+        result = run(_spec(seed=1), one, resume=resumable)
     assert result["seed"] == 1 and result["resumed"] == []
     assert (one / "checkpoint.broken-1").is_dir()
 
@@ -180,7 +181,7 @@ def test_a_checkpoint_whose_files_are_of_another_moment_is_set_aside(tmp_path, a
     saved, of400 = _of_before(tmp_path, algo)
     shutil.copy2(of400 / name, saved / name)
     with pytest.warns(UserWarning, match=why):
-        result = run(_spec(algo), saved.parent)
+        result = run(_spec(algo), saved.parent, resume=resumable)
     assert result["resumed"] == [] and result["evaluations"] == 7 and _curve(saved.parent) == CURVE
 
 
@@ -194,7 +195,7 @@ def test_a_checkpoint_trained_past_its_budget_is_not_scored_in_it(tmp_path):
         shutil.copy2(tmp_path / "longer" / name, saved / there)
     _edit(saved, timesteps=2000, finished=True)
     with pytest.warns(UserWarning, match=r"2000.*past.*1200"):
-        result = run(_spec(), tmp_path / "run")
+        result = run(_spec(), tmp_path / "run", resume=resumable)
     assert result["timesteps"] == 1200 and result["resumed"] == []
 
 
@@ -202,7 +203,7 @@ def test_the_evaluation_state_is_the_curves_not_the_manifests(tmp_path):
     folder = tmp_path / "run"
     saved = _stopped(folder)
     _edit(saved, evaluation={"eval_seconds": 0.5, "best_mean_reward": 1e9, "last_mean_reward": 1e9})
-    result = run(_spec(), folder)
+    result = run(_spec(), folder, resume=resumable)
     means = np.load(folder / "evaluations.npz")["results"].mean(axis=1)
     assert result["best_eval_mean"] == pytest.approx(means.max())  # not the 1e9 the manifest claims
     assert result["weights"] == "best"
@@ -217,7 +218,7 @@ def test_a_manifest_of_typed_garbage_is_a_broken_checkpoint(tmp_path, changes):
     folder = tmp_path / "run"
     _edit(_stopped(folder), **changes)
     with pytest.warns(UserWarning, match=r"checkpoint\.json"):
-        result = run(_spec(), folder)
+        result = run(_spec(), folder, resume=resumable)
     assert result["resumed"] == [] and result["timesteps"] == 1200 and result["fps"] > 0
     assert (folder / "checkpoint.broken-1").is_dir()
 
@@ -227,7 +228,7 @@ def test_an_unreadable_interruption_record_is_said_and_the_run_resumes(tmp_path)
     _stopped(folder)
     (folder / "interrupted.json").write_text('{"signal": "SIGI')  # cut short
     with pytest.warns(UserWarning, match=r"interrupted\.json is unreadable"):
-        result = run(_spec(), folder)
+        result = run(_spec(), folder, resume=resumable)
     (resumed,) = result["resumed"]
     assert resumed["timesteps"] == 800 and "unreadable" in resumed["interrupted"] and result["timesteps"] == 1200
 
@@ -241,8 +242,10 @@ def _reproduce_protocol():
 
 @pytest.mark.parametrize("fault", ["forged-finished", "truncated-model"])
 def test_reproduce_finishes_a_run_whose_checkpoint_lies_or_is_broken(tmp_path, fault):
+    from sb3_hopper.experiments.folder import work_dir
+    from sb3_hopper.experiments.judge import steps_left
     from sb3_hopper.experiments.protocol import run_spec
-    from sb3_hopper.experiments.reproduce import steps_left, train_run, work_dir
+    from sb3_hopper.experiments.reproduce import train_run
 
     protocol, out = _reproduce_protocol(), tmp_path / "results"
     work = work_dir(out, "gae_reinforce", 0, protocol)

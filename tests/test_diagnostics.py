@@ -15,9 +15,10 @@ from sb3_hopper import GAEReinforce, OneStepActorCritic
 from sb3_hopper.callbacks import PolicyDiagnosticsCallback
 from sb3_hopper.callbacks.diagnostics import COLUMNS
 from sb3_hopper.common.config import ConfigError
+from sb3_hopper.experiments.judge import record_differences
 from sb3_hopper.experiments.protocol import Protocol, run_spec
 from sb3_hopper.experiments.report import load_diagnostics, write_diagnostics_plots
-from sb3_hopper.run import RunSpec, record_differences, run, spec_record
+from sb3_hopper.run import RunSpec, run, spec_record
 
 
 def parameters(model) -> list[np.ndarray]:

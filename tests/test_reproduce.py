@@ -12,6 +12,7 @@ import yaml
 pytest.importorskip("matplotlib")
 pytest.importorskip("scipy")
 
+import sb3_hopper.experiments.judge as judge
 import sb3_hopper.experiments.reproduce as reproduce_module
 from sb3_hopper.cli import main
 from sb3_hopper.experiments.report import iqm_ci, load_runs, row_label, write_table
@@ -433,10 +434,10 @@ def test_the_dry_run_estimates_the_steps_left_to_a_stopped_run_and_none_to_a_who
         run(run_spec("reinforce", 0, protocol), work, callbacks=[InterruptAt(450)])
     stopped_at = json.loads((work / "checkpoint" / "checkpoint.json").read_text())["timesteps"]
     assert 0 < stopped_at < 600
-    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, protocol) == 600 - stopped_at
-    assert reproduce_module.steps_left(tmp_path, "reinforce", 2, protocol) == 600  # nothing there
+    assert judge.steps_left(tmp_path, "reinforce", 0, protocol) == 600 - stopped_at
+    assert judge.steps_left(tmp_path, "reinforce", 2, protocol) == 600  # nothing there
     # Of another protocol, the checkpoint is not resumed: the whole budget
-    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, replace(protocol, eval_episodes=2)) == 600
+    assert judge.steps_left(tmp_path, "reinforce", 0, replace(protocol, eval_episodes=2)) == 600
     monkeypatch.setattr(reproduce_module, "calibrate", lambda protocol: {"reinforce": 1.0})
     printed: list[str] = []
     reproduce_module.dry_run(protocol, tmp_path, workers=1, echo=printed.append)
@@ -455,9 +456,9 @@ def test_the_dry_run_estimates_the_steps_left_to_a_stopped_run_and_none_to_a_who
     with monkeypatch.context() as patch:
         patch.setattr(run_module, "evaluate_policy", stopped)
         with pytest.raises(run_module.Interrupted):
-            run(run_spec("reinforce", 0, protocol), work)
+            run(run_spec("reinforce", 0, protocol), work, resume=judge.resumable)
     assert json.loads((work / "checkpoint" / "checkpoint.json").read_text())["finished"] is True
-    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, protocol) == 0
+    assert judge.steps_left(tmp_path, "reinforce", 0, protocol) == 0
     printed.clear()
     reproduce_module.dry_run(protocol, tmp_path, workers=1, echo=printed.append)
     assert "  reinforce seed 0: trained, its final evaluation to do" in printed
@@ -465,7 +466,7 @@ def test_the_dry_run_estimates_the_steps_left_to_a_stopped_run_and_none_to_a_who
     reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
     final = tmp_path / "runs" / "reinforce" / "seed0"
     final.rename(work)
-    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, protocol) == 0
+    assert judge.steps_left(tmp_path, "reinforce", 0, protocol) == 0
     printed.clear()
     reproduce_module.dry_run(protocol, tmp_path, workers=1, echo=printed.append)
     assert "  reinforce seed 0: whole, to be renamed" in printed and "estimated: ~0 min" in printed[-1]
@@ -488,7 +489,7 @@ def test_a_whole_run_left_in_its_temporary_folder_is_taken_not_trained_again(tmp
     assert list(tmp_path.glob("superseded/*/reinforce/.seed0.tmp/result.json"))
     # Without its config.yml (its entry cannot be checked) it is no whole run, as in its run folder it would not be
     final.rename(final.parent / ".seed0.tmp")
-    assert reproduce_module.whole_work(tmp_path, "reinforce", 0, other) is not None
+    assert judge.whole_work(tmp_path, "reinforce", 0, other) is not None
     (final.parent / ".seed0.tmp" / "config.yml").unlink()
-    assert reproduce_module.whole_work(tmp_path, "reinforce", 0, other) is None
-    assert reproduce_module.steps_left(tmp_path, "reinforce", 0, other) == other.timesteps
+    assert judge.whole_work(tmp_path, "reinforce", 0, other) is None
+    assert judge.steps_left(tmp_path, "reinforce", 0, other) == other.timesteps

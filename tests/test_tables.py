@@ -12,7 +12,8 @@ from typing import Any
 
 import pytest
 
-from sb3_hopper.experiments.folder import WORK_FOLDER, FolderRuns, scan
+from sb3_hopper.experiments.folder import WORK_FOLDER, FolderRuns
+from sb3_hopper.experiments.judge import scan
 from sb3_hopper.experiments.report import results_csv, table_markdown
 from sb3_hopper.experiments.reproduce import ReproduceError, check_writable
 
@@ -22,7 +23,10 @@ FOLDERS = sorted(path.parent for path in RESULTS.rglob("protocol.json") if "runs
 
 
 def in_progress(out: Path) -> str | None:
-    """Why ``out`` is being written now (a held ``.lock``, a run folder being written), or None."""
+    """Why ``out`` is being written now (a held ``.lock``, a run folder being written, a variant of a screen queued:
+    its record written, no run yet), or None."""
+    if not (out / "runs").is_dir():
+        return f"{out} has no runs yet"
     try:
         check_writable(out)
     except ReproduceError as error:

@@ -19,23 +19,22 @@ that evaluation resumes into it, without training again. What a resumed run does
 training envs' own state: they start new episodes (from the run's seed and the timestep of the checkpoint), as
 SB3's ``learn`` after ``load`` does, so a resumed run is not the same, step for step, as one never stopped.
 
-A checkpoint is not taken at its word: :func:`inspect` checks ``checkpoint.json`` against the checkpoint's files (the
-timesteps its ``model.zip`` trained, the evaluations of ``evaluation.npz``, the run's budget) and takes the files'
-word where the record says more (a run "finished" short of its budget trains the rest), and :func:`restore_model`
-checks what it loads (the seed, the hyperparameters, the replay buffer's transitions). A checkpoint with a file
+A checkpoint is not taken at its word: :func:`sb3_hopper.experiments.judge.inspect_checkpoint` checks
+``checkpoint.json`` against the checkpoint's files (the timesteps its ``model.zip`` trained, the evaluations of
+``evaluation.npz``, the run's budget) and takes the files' word where the record says more (a run "finished" short of
+its budget trains the rest), and :func:`restore_model` checks what it loads (the seed, the hyperparameters, the replay
+buffer's transitions). This module writes, finds, reads and restores a checkpoint; the judge decides whether it is
+one to resume from (:func:`sb3_hopper.experiments.judge.resumable`). A checkpoint with a file
 missing, unreadable or of another moment is a :class:`BrokenCheckpoint`: the run sets it aside (:func:`set_aside`,
 kept as ``checkpoint.broken-N/``) and starts again from the last whole state.
 """
 
 import copy
-import csv
 import json
-import math
 import os
 import pickle
 import shutil
 import time
-import warnings
 import zipfile
 import zlib
 from pathlib import Path
@@ -67,8 +66,8 @@ _SHARED = ("gamma", "gae_lambda", "n_steps", "n_epochs", "batch_size", "buffer_s
            "n_critic_updates", "target_update_interval", "normalize_advantage")  # fmt: skip
 # What loading a damaged file raises (a truncated zip or pickle, a file of another kind): the checkpoint is broken.
 # Not MemoryError (nor a CUDA out-of-memory error, below): the machine's, not the file's
-_UNREADABLE = (OSError, EOFError, ValueError, KeyError, IndexError, TypeError, AttributeError, RuntimeError,
-               pickle.UnpicklingError, zipfile.BadZipFile, zlib.error)  # fmt: skip
+UNREADABLE = (OSError, EOFError, ValueError, KeyError, IndexError, TypeError, AttributeError, RuntimeError,
+              pickle.UnpicklingError, zipfile.BadZipFile, zlib.error)  # fmt: skip
 
 
 class BrokenCheckpoint(Exception):
@@ -183,168 +182,6 @@ def set_aside_run(folder: Path, aside: Path) -> None:
             os.replace(folder / name, aside / "run" / name)
 
 
-def _count(value: Any) -> bool:
-    """Whether ``value`` is a count: an int >= 0, not a bool."""
-    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
-
-
-def _seconds(value: Any) -> bool:
-    """Whether ``value`` is a duration: a finite number >= 0, not a bool."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0
-
-
-def _record_problem(manifest: dict[str, Any]) -> str | None:
-    """What in a ``checkpoint.json`` is not of the type its writer gives it (typed garbage, an edit), or None."""
-    evaluation = manifest.get("evaluation", {})
-    resumed = manifest.get("resumed", [])
-    if not _count(manifest.get("timesteps")):
-        return f"timesteps={manifest.get('timesteps')!r} is no count of timesteps"
-    if not isinstance(manifest.get("finished", False), bool):
-        return f"finished={manifest.get('finished')!r} is no boolean"
-    if not _seconds(manifest.get("train_seconds", 0.0)):
-        return f"train_seconds={manifest.get('train_seconds')!r} is no duration"
-    if not (isinstance(resumed, list) and all(isinstance(entry, dict) for entry in resumed)):
-        return f"resumed={resumed!r} is no list of resumptions"
-    if not (isinstance(evaluation, dict) and _seconds(evaluation.get("eval_seconds", 0.0))):
-        return f"evaluation={evaluation!r} is no evaluation state"
-    return None
-
-
-def trained_timesteps(checkpoint: Path) -> int:
-    """
-    The timesteps that a checkpoint's model trained, read from its ``model.zip``'s ``data`` entry (JSON: no model is
-    loaded, nothing is unpickled).
-
-    :raises BrokenCheckpoint: ``model.zip`` is missing, not a zip, or records no count
-    """
-    path = checkpoint / "model.zip"
-    if not path.is_file():
-        raise BrokenCheckpoint("model.zip is missing")
-    try:
-        with zipfile.ZipFile(path) as archive:
-            data = json.loads(archive.read("data"))
-    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error) as error:
-        raise BrokenCheckpoint(f"model.zip is unreadable ({type(error).__name__}: {error})") from None
-    steps = data.get("num_timesteps") if isinstance(data, dict) else None
-    if not _count(steps):
-        raise BrokenCheckpoint(f"model.zip records no count of timesteps ({steps!r})")
-    return int(steps)  # type: ignore[arg-type]
-
-
-def _curve_problem(arrays: dict[str, np.ndarray], trained: int, eval_freq: int, eval_at_start: bool) -> str | None:
-    """What makes a checkpoint's ``evaluation.npz`` no curve of a run of ``trained`` timesteps, or None: each multiple
-    of ``eval_freq`` up to them had its evaluation (at its first step at or past it), none is later than them."""
-    if not {"timesteps", "results", "ep_lengths"} <= set(arrays):
-        return "its arrays are not an evaluation curve's"
-    timesteps, results, lengths = arrays["timesteps"], arrays["results"], arrays["ep_lengths"]
-    if timesteps.ndim != 1 or (len(timesteps) and (results.ndim != 2 or lengths.ndim != 2)):
-        return "its arrays are not an evaluation curve's"
-    if not (len(timesteps) == len(results) == len(lengths)) or np.any(np.diff(timesteps) <= 0):
-        return "its evaluations are not one a timestep, in order"
-    last = int(timesteps[-1]) if len(timesteps) else None
-    due = trained // eval_freq * eval_freq  # the last multiple of eval_freq that the model trained to
-    if last is not None and last > trained:
-        return f"its evaluations end at {last}, past model.zip's {trained} timesteps"
-    if due > 0 and (last is None or last < due):
-        return f"its evaluations end at {last}, where model.zip's {trained} timesteps had one at {due}"
-    if eval_at_start and (last is None or int(timesteps[0]) != 0):
-        return "it has no evaluation at the start"
-    return None
-
-
-def _csv_problem(path: Path) -> str | None:
-    """What makes a checkpoint's ``diagnostics.csv`` / ``train_log.csv`` unreadable as their callbacks restore them."""
-    try:
-        with open(path, newline="") as file:
-            for row in csv.DictReader(file):
-                for key, value in row.items():
-                    if key is None or value is None:  # a row cut short, or longer than the header
-                        return "a row is cut short"
-                    if value != "":
-                        int(value) if key == "timesteps" else float(value)
-    except (OSError, ValueError, csv.Error) as error:
-        return f"{type(error).__name__}: {error}"
-    return None
-
-
-def inspect(
-    checkpoint: Path, manifest: dict[str, Any], budget: int | None, eval_freq: int, eval_at_start: bool, off_policy: bool
-) -> dict[str, Any]:
-    """
-    A checkpoint's record as its files show it, from cheap reads (the JSON of ``model.zip``, ``evaluation.npz``, the
-    CRC of ``best_model.zip``; no model is loaded): ``timesteps`` is what its model trained, ``finished`` only where
-    that is the budget; a record that says more is corrected, with a :class:`CheckpointWarning` naming the file and
-    the numbers. :func:`restore_model` checks the rest as it loads.
-
-    :param checkpoint: the checkpoint's folder
-    :param manifest: its ``checkpoint.json``
-    :param budget: the run's timesteps (None: not checked)
-    :param eval_freq: the run's timesteps between evaluations (0: none, and no ``evaluation.npz``)
-    :param eval_at_start: whether the run evaluated before training
-    :param off_policy: whether the model has a replay buffer
-    :raises BrokenCheckpoint: a file is missing, unreadable or of another moment, or the record is typed garbage
-    """
-    problem = _record_problem(manifest)
-    if problem is not None:
-        raise BrokenCheckpoint(f"checkpoint.json: {problem}")
-    trained = trained_timesteps(checkpoint)
-    record = {**manifest, "finished": bool(manifest.get("finished", False))}
-    claims = []
-    if manifest["timesteps"] != trained:
-        claims.append(f"{manifest['timesteps']} timesteps trained")
-        record["timesteps"] = trained
-    if record["finished"] and budget is not None and trained < budget:
-        claims.append("the run finished")
-        record["finished"] = False
-    if claims:
-        warnings.warn(
-            f"{checkpoint / 'checkpoint.json'} says {' and '.join(claims)}, but its model.zip has trained {trained} "
-            f"timesteps of the budget's {budget}: the run goes on from {trained}",
-            CheckpointWarning,
-            stacklevel=2,
-        )
-    if eval_freq > 0:
-        try:
-            with np.load(checkpoint / "evaluation.npz", allow_pickle=False) as loaded:
-                arrays = {name: loaded[name] for name in loaded.files}
-        except FileNotFoundError:
-            raise BrokenCheckpoint("evaluation.npz is missing") from None
-        except _UNREADABLE as error:
-            raise BrokenCheckpoint(f"evaluation.npz is unreadable ({type(error).__name__}: {error})") from None
-        problem = _curve_problem(arrays, trained, eval_freq, eval_at_start)
-        if problem is not None:
-            raise BrokenCheckpoint(f"evaluation.npz: {problem}")
-        # An evaluation with a mean above -inf saved the best model (AUCEvalCallback): the run scores it at its end
-        if any(float(np.mean(row)) > -np.inf for row in arrays["results"]):
-            if not (checkpoint / "best_model.zip").is_file():
-                raise BrokenCheckpoint("best_model.zip is missing, where evaluation.npz has evaluated")
-            try:
-                with zipfile.ZipFile(checkpoint / "best_model.zip") as archive:
-                    # A zip cut short can open as the zip inside it (policy.pth is one): an SB3 zip has its entries
-                    if not {"data", "policy.pth"} <= set(archive.namelist()):
-                        raise BrokenCheckpoint("best_model.zip is cut short or no SB3 model (no data, policy.pth)")
-                    damaged = archive.testzip()
-            except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as error:
-                raise BrokenCheckpoint(f"best_model.zip is unreadable ({type(error).__name__}: {error})") from None
-            if damaged is not None:
-                raise BrokenCheckpoint(f"best_model.zip is damaged (its {damaged} fails its CRC)")
-    for name in ("diagnostics.csv", "train_log.csv"):
-        problem = _csv_problem(checkpoint / name) if (checkpoint / name).is_file() else None
-        if problem is not None:
-            raise BrokenCheckpoint(f"{name} is unreadable ({problem})")
-    # A SAC resumed with an empty replay buffer is not the same run: its updates would sample the transitions made after
-    # the checkpoint alone, its learning_starts long past, and its table would be quoted as the report's SAC. There is
-    # no reason to go on: the checkpoint is broken, and the run starts again from the last whole state
-    if off_policy and (budget is None or trained < budget) and not (checkpoint / "replay_buffer.pkl").is_file():
-        raise BrokenCheckpoint("replay_buffer.pkl is missing: resumed with an empty buffer, the run would not be the same")
-    return record
-
-
-def broken_record(problem: str) -> dict[str, Any]:
-    """The record that :func:`sb3_hopper.run.resumable` gives a broken checkpoint: nothing trained, ``broken`` saying why."""
-    return {"timesteps": 0, "finished": False, "broken": problem}
-
-
 class RunCheckpoint(BaseCallback):
     """
     Write the run's checkpoint (see the module) at the first rollout start at or past every multiple of
@@ -411,7 +248,7 @@ class RunCheckpoint(BaseCallback):
         work.mkdir(parents=True)
         model.save(work / "model.zip")
         # The finished one trains no more: no buffer, unless a callback ended learn() short of its budget (a rerun
-        # trains the rest, inspect)
+        # trains the rest: the judge's inspect_checkpoint)
         if isinstance(model, OffPolicyAlgorithm) and (not finished or model.num_timesteps < model._total_timesteps):
             save_buffer(model, work / "replay_buffer.pkl")
         statistics = model.get_vec_normalize_env()
@@ -517,7 +354,7 @@ def _loaded(path: Path, load: Any) -> Any:
         raise BrokenCheckpoint(f"{path.name} is missing")
     try:
         return load(path)
-    except _UNREADABLE as error:
+    except UNREADABLE as error:
         if "out of memory" in str(error).lower():
             raise
         raise BrokenCheckpoint(f"{path.name} is unreadable ({type(error).__name__}: {str(error)[:200]})") from error

@@ -15,9 +15,10 @@ from sb3_hopper.callbacks.auc_eval import REPORT_AUC_SCALE, report_auc
 from sb3_hopper.common.config import ConfigError
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.configs import RunOptions
-from sb3_hopper.experiments.folder import FINAL_EVALUATIONS, KEPT, FolderRuns, read_record, scan, to_stderr
+from sb3_hopper.experiments.folder import FINAL_EVALUATIONS, KEPT, FolderRuns, to_stderr
+from sb3_hopper.experiments.judge import entry_changes, read_record, scan
 from sb3_hopper.experiments.protocol import counted, run_dir
-from sb3_hopper.run import RunSpec, accepted_overrides, entry_changes
+from sb3_hopper.run import RunSpec, accepted_overrides
 
 RESULT_COLUMNS = ("row", "seed", "env", "timesteps", "performance", "performance_std", "final_episodes",
                   "best_eval_mean", "best_eval_at", "final", "kept", "auc", "auc_normalized", "evaluations",
@@ -28,7 +29,7 @@ AUC_UNIT = REPORT_AUC_SCALE
 
 
 def load_runs(out: Path, warn: Callable[[str], None] = to_stderr) -> list[dict[str, Any]]:
-    """The runs a table of ``out`` counts (:func:`sb3_hopper.experiments.folder.scan`); every run folder left out is
+    """The runs a table of ``out`` counts (:func:`sb3_hopper.experiments.judge.scan`); every run folder left out is
     named through ``warn`` with the reason."""
     return scan(out, warn).runs
 
@@ -120,7 +121,7 @@ def _entry_then(name: str, run: dict[str, Any], overrides: dict[str, Any], out: 
 
 
 def folder_protocol(out: Path) -> dict[str, Any]:
-    """A results folder's record, ``protocol.json`` (:func:`~sb3_hopper.experiments.folder.read_record`); empty where
+    """A results folder's record, ``protocol.json`` (:func:`~sb3_hopper.experiments.judge.read_record`); empty where
     there is none."""
     return read_record(out) or {}
 

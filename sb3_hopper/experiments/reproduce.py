@@ -35,23 +35,23 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_hopper.callbacks import checkpoint
 from sb3_hopper.common.files import own_files
-from sb3_hopper.experiments.folder import (
-    MISSING_CONFIG,
-    FolderError,
+from sb3_hopper.experiments.folder import FolderError, work_dir, write_record
+from sb3_hopper.experiments.judge import (
     check_ours,
+    check_protocol_change,
     differences,
-    identity_problem,
-    load_result,
-    protocol_fields,
+    made_under_another,
+    read_run,
     record_protocol,
-    run_fields,
+    resumable,
     scan,
-    write_record,
+    steps_left,
+    whole_work,
 )
 from sb3_hopper.experiments.protocol import Protocol, check_protocol, counted, result_row, run_dir, run_spec
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table, write_train_log_plots
 from sb3_hopper.registry import SAC
-from sb3_hopper.run import STOP_SIGNALS, build, entry_differences, record_differences, resumable, run, spec_record
+from sb3_hopper.run import STOP_SIGNALS, build, run
 
 
 class ReproduceError(ValueError):
@@ -91,11 +91,12 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     """
     Train one (row, seed) through :func:`sb3_hopper.run.run` into a temporary folder, renamed whole when it is done;
     skipped when already there. A temporary folder left by a run stopped mid-way resumes from its last checkpoint
-    where it is one of this run's (:func:`sb3_hopper.run.resumable`). A whole run of this spec and entry there (its
-    process stopped between its ``result.json`` and the rename) is renamed, not trained again. Else the run starts
-    anew: a folder of another protocol or entry (``--redo``, an edit) that holds a checkpoint or a whole run moves to
-    ``OUT/superseded/``, as a finished run of before does, so what was trained is not deleted; one with neither (a
-    failed try, a stop before the first checkpoint) is removed.
+    where it is one of this run's (:func:`~sb3_hopper.experiments.judge.resumable`, the ``resume`` judge it gives
+    :func:`~sb3_hopper.run.run`). A whole run of this spec and entry there (its process stopped between its
+    ``result.json`` and the rename, :func:`~sb3_hopper.experiments.judge.whole_work`) is renamed, not trained again.
+    Else the run starts anew: a folder of another protocol or entry (``--redo``, an edit) that holds a checkpoint or a
+    whole run moves to ``OUT/superseded/``, as a finished run of before does, so what was trained is not deleted; one
+    with neither (a failed try, a stop before the first checkpoint) is removed.
     """
     final = run_dir(out, result_row(row, protocol), seed)
     if (final / "result.json").is_file():
@@ -116,70 +117,10 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
             shutil.rmtree(work, ignore_errors=True)
     if work.is_dir():  # resumed: its files (a cp -rs or cp -al copy's, linked to another folder's) are made its own
         own_files(work)
-    result = run(spec, work, callbacks=[CountSteps()], progress_bar=progress_bar)
+    result = run(spec, work, callbacks=[CountSteps()], progress_bar=progress_bar, resume=resumable)
     shutil.rmtree(final, ignore_errors=True)
     os.replace(work, final)  # the run appears whole, or not at all
     return result
-
-
-def work_dir(out: Path, row: str, seed: int, protocol: Protocol) -> Path:
-    """The temporary folder that :func:`train_run` writes the run of (row, seed) into (``.seedN.tmp``)."""
-    final = run_dir(out, result_row(row, protocol), seed)
-    return final.parent / f".{final.name}.tmp"
-
-
-def whole_work(out: Path, row: str, seed: int, protocol: Protocol) -> dict[str, Any] | None:
-    """The result of a whole run of (row, seed) left in its temporary folder (its process stopped between its
-    ``result.json`` and the rename), where it is of this row, seed, spec and entry; else None."""
-    work = work_dir(out, row, seed, protocol)
-    if not (work / "result.json").is_file():
-        return None
-    result, _, differences_ = read_run(work, row, seed, protocol)
-    # One of before result.json recorded its spec is no run of this code's (legacy=None would guess its protocol)
-    return result if result is not None and result.get("spec") and not differences_ else None
-
-
-def read_run(
-    folder: Path, row: str, seed: int, protocol: Protocol, legacy: Protocol | None = None
-) -> tuple[dict[str, Any] | None, str | None, list[str]]:
-    """
-    A run folder read as the run of (row, seed) under ``protocol``, the one test of :func:`survey` (a run folder)
-    and :func:`whole_work` (a temporary one): its result, what makes it no whole run of that identity (an unreadable
-    or incomplete ``result.json``, another row or seed, a recorded spec without its ``config.yml``), and how it
-    differs from this call's run (its recorded spec, else for a run of before that record what it recorded itself
-    and ``legacy``, the folder's protocol; then its entry's keys). A run is reused where it has no differences.
-
-    :return: (result, None, differences), or (None, problem, []) where it is no whole run of (row, seed)
-    """
-    result, problem = load_result(folder)
-    if result is not None:
-        problem = identity_problem(result, result_row(row, protocol), seed)
-        if problem is None and result.get("spec") and not (folder / "config.yml").is_file():
-            problem = MISSING_CONFIG
-    if result is None or problem is not None:
-        return None, problem, []
-    spec = run_spec(row, seed, protocol)
-    if result.get("spec"):
-        differences_ = record_differences(result["spec"], spec_record(spec))
-    else:  # made before result.json recorded its spec: what it recorded itself, the folder's record the rest
-        made, wanted = run_fields(result, folder, legacy), protocol_fields(result_row(row, protocol), protocol)
-        differences_ = [f"{key}: {made.get(key)!r} -> {value!r}" for key, value in wanted.items()
-                        if made.get(key) != value]  # fmt: skip
-    return result, None, differences_ or entry_differences(folder, spec)
-
-
-def steps_left(out: Path, row: str, seed: int, protocol: Protocol) -> int:
-    """The training steps a run of (row, seed) still needs: none for a whole run left in its temporary folder or one
-    whose checkpoint ends its training (``finished``: its final evaluation is left), the rest of the budget from a
-    checkpoint it resumes from (:func:`sb3_hopper.run.resumable`; an on-policy run ends its last rollout, up to a
-    rollout more), else the whole budget."""
-    if whole_work(out, row, seed, protocol) is not None:
-        return 0
-    found = resumable(work_dir(out, row, seed, protocol), run_spec(row, seed, protocol))
-    if found is None:
-        return protocol.timesteps
-    _, manifest = found
-    return 0 if manifest.get("finished") else max(0, protocol.timesteps - int(manifest.get("timesteps", 0)))
 
 
 # XLA's flags for one thread (the SBX engine's JAX reads them when it starts)
@@ -215,7 +156,7 @@ def plan(
     """
     The (row, seed) runs still to do, and the results of those to reuse.
 
-    The folder must be one of ours (:func:`~sb3_hopper.experiments.folder.check_ours`), of the env and protocol of
+    The folder must be one of ours (:func:`~sb3_hopper.experiments.judge.check_ours`), of the env and protocol of
     ``protocol`` (its record's :data:`~sb3_hopper.experiments.folder.FOLDER_FIELDS`), and hold no two runs of one
     identity; else a ReproduceError says so before anything is trained. With ``redo`` a folder of another protocol
     takes this one: each of its runs made under another moves to ``OUT/superseded/`` (and is trained again when this
@@ -256,7 +197,10 @@ def survey(
         except FolderError as error:
             raise ReproduceError(str(error)) from None
     legacy = record_protocol(record) if record is not None else None
-    changed = _refused(out, legacy, protocol, redo)
+    try:
+        changed = check_protocol_change(out, legacy, protocol, redo)
+    except FolderError as error:
+        raise ReproduceError(str(error)) from None
     todo, reused, mismatched, aside = [], [], [], []
     unrecorded: dict[str, int] = {}  # a row's reused runs made before config.yml
     for row in protocol.rows:
@@ -292,7 +236,7 @@ def survey(
         )
     if changed:  # --redo on a folder of another protocol: the runs this call does not ask for move aside too
         asked = {run_dir(out, result_row(row, protocol), seed) for row in protocol.rows for seed in protocol.seeds}
-        others = _made_under_another(out, protocol, legacy, asked)
+        others = made_under_another(out, protocol, legacy, asked)
         if others:
             echo(f"warning: {out} holds {counted(len(others), 'run')} that this call does not ask for, made under the "
                  f"folder's protocol of before ({_first_five(out, others)}): they move to superseded/ and are not "
@@ -309,30 +253,6 @@ def survey(
 def _first_five(out: Path, folders: list[Path]) -> str:
     """The first five of ``folders``, relative to ``out`` and comma-separated, with ``...`` where there are more."""
     return ", ".join(str(folder.relative_to(out)) for folder in folders[:5]) + (", ..." if len(folders) > 5 else "")
-
-
-def _refused(out: Path, folder: Protocol | None, protocol: Protocol, redo: bool) -> list[str]:
-    """How ``protocol`` differs from the folder's; a ReproduceError if it does, unless ``redo``."""
-    changed = differences(folder, protocol) if folder is not None else []
-    if changed and not redo:
-        raise ReproduceError(
-            f"{out} is a results folder of another protocol than this call's: {'; '.join(changed)}. Give the "
-            "folder's, another --out, or --redo to make it a folder of this protocol (its runs made under another "
-            "move to superseded/)"
-        )
-    return changed
-
-
-def _made_under_another(out: Path, protocol: Protocol, legacy: Protocol | None, asked: set[Path]) -> list[Path]:
-    """The run folders of ``out`` outside ``asked`` whose runs were not made under ``protocol``."""
-    others = []
-    for folder in sorted((out / "runs").glob("*/seed*")) if (out / "runs").is_dir() else []:
-        if folder in asked or not folder.is_dir():
-            continue
-        result, _ = load_result(folder)
-        if result is None or run_fields(result, folder, legacy) != protocol_fields(result["row"], protocol):
-            others.append(folder)
-    return others
 
 
 def ours(out: Path) -> dict[str, Any] | None:
