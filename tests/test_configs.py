@@ -104,6 +104,9 @@ def test_the_crossq_anchor_is_rl_zoo3s_own_entry_on_sbx():
     assert record.algo_class is sbx.CrossQ and "CrossQ" in record.label and "SAC" not in record.label
     assert "crossq_zoo" in registry.ENTRY_NAMES and "crossq_zoo" in registry.TRAIN_NAMES
     assert "crossq_zoo" not in registry.CONFIG_NAMES
+    from sb3_hopper.experiments.protocol import ROWS, parse_rows
+
+    assert parse_rows(["crossq_zoo"]) == ("crossq_zoo",) and "sac_tuned_sbx" not in ROWS  # a reproduce row
     if rl_zoo3.__version__ == "2.9.2":
         theirs = yaml.safe_load((Path(rl_zoo3.__file__).parent / "hyperparams" / "crossq.yml").read_text())
         ours = yaml.safe_load(config_path("crossq_zoo").read_text())

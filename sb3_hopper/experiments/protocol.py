@@ -23,8 +23,9 @@ from sb3_hopper.run import RunSpec, accepted_overrides, build
 ENV_ID = "Hopper-v4"
 
 
-# The rows one can run: every record of the registry on its default engine (SAC on SBX: Protocol.sac_backend)
-ROWS = tuple(name for name, algo in registry.REGISTRY.items() if algo.engine == "sb3")
+# The rows one can run: every record of the registry but the SAC entries' SBX records (a SAC row runs on
+# Protocol.sac_backend); a record of another engine's own class (crossq_zoo) is a row of its own
+ROWS = tuple(name for name, algo in registry.REGISTRY.items() if algo.family != registry.SAC or algo.engine == "sb3")
 # SB3's A2C, PPO and TD3 with their defaults, and DDPG with rl_zoo3's settings (--extra-rows)
 EXTRA_ROWS = registry.SB3_NAMES
 

@@ -32,6 +32,7 @@ from typing import IO, Any
 
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_hopper.callbacks import checkpoint
 from sb3_hopper.common.files import own_files
@@ -400,9 +401,11 @@ def calibrate(protocol: Protocol, steps: int = 600) -> dict[str, float]:
     for row in protocol.rows:
         spec = run_spec(row, 0, protocol)
         warmup = 100
-        if spec.record.family == SAC:  # its updates from the start, the first (SBX compiles it) before the clock: learn
-            # ends the rollout it is in, whatever train_freq, and trains after it
-            spec = replace(spec, overrides={**spec.overrides, "start_steps": 100, "learning_starts": 100})
+        if issubclass(spec.record.algo_class, OffPolicyAlgorithm):  # its updates from the start, the first (SBX
+            # compiles it) before the clock: learn ends the rollout it is in, whatever train_freq, and trains after it.
+            # Without it the rate is of the random steps before learning_starts (CrossQ's 5000: 100 x too fast)
+            early = {"learning_starts": 100, **({"start_steps": 100} if spec.record.family == SAC else {})}
+            spec = replace(spec, overrides={**spec.overrides, **early})
             warmup = 200
         _, _, model = build(spec)
         model.learn(warmup)
