@@ -391,19 +391,18 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         self.critic_optimizer = self.policy.optimizer_class(  # type: ignore[call-arg]
             self.policy.critic_parameters(), lr=self.critic_lr_schedule(1), **self.policy.optimizer_kwargs
         )
-        self.ema_policy = None
-        if self.ema_decay is not None:
-            self.ema_policy = copy.deepcopy(self.policy)
-            self.ema_policy.optimizer = None  # type: ignore[assignment]  # never stepped: it follows the policy
-            self.ema_policy.requires_grad_(False)
-            self.ema_policy.set_training_mode(False)
-        self.target_policy = None
-        if self.tau is not None:
-            self.target_policy = copy.deepcopy(self.policy)
-            self.target_policy.optimizer = None  # type: ignore[assignment]  # never stepped: it follows the critic
-            self.target_policy.requires_grad_(False)
-            self.target_policy.set_training_mode(False)
+        # The copies that follow the trained weights (_update_followers): the moving average, the target critic
+        self.ema_policy = self._follower() if self.ema_decay is not None else None
+        self.target_policy = self._follower() if self.tau is not None else None
         self._maybe_recommend_cpu("PGActorCriticPolicy")
+
+    def _follower(self) -> PGActorCriticPolicy:
+        """A copy of the policy that follows its weights: never stepped by an optimizer, no gradients, in eval mode."""
+        follower = copy.deepcopy(self.policy)
+        follower.optimizer = None  # type: ignore[assignment]
+        follower.requires_grad_(False)
+        follower.set_training_mode(False)
+        return follower
 
     def _setup_learn(
         self,
