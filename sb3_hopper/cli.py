@@ -32,12 +32,12 @@ from sb3_hopper import __version__, registry
 from sb3_hopper.callbacks import EVAL_ENVS
 from sb3_hopper.callbacks.auc_eval import same_space
 from sb3_hopper.common import video
-from sb3_hopper.common.config import ConfigError, check_trusted
+from sb3_hopper.common.config import ConfigError, check_trusted, read_run_config
 from sb3_hopper.common.extras import require
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.common.vec_env import VEC_ENVS
 from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
-from sb3_hopper.experiments.judge import check_rebuildable, check_statistics, resumable, statistics_of
+from sb3_hopper.experiments.judge import check_rebuildable, check_statistics, resumable, scan, statistics_of
 from sb3_hopper.experiments.protocol import EXTRA_ROWS, QUICK, Protocol, parse_rows
 from sb3_hopper.experiments.ray_backend import reproduce_ray
 from sb3_hopper.experiments.report import write_diagnostics_plots, write_plot, write_table, write_train_log_plots
@@ -424,12 +424,14 @@ def _load_run(
     config_file = run_dir / "config.yml"
     if not config_file.is_file():
         raise ConfigError(f"{str(config_file)!r} is missing: a saved model is read with the config.yml that `train` writes")
+    name = f"{str(config_file)!r}"
     try:
-        config = yaml.safe_load(config_file.read_text())
+        # Bounded as a --config file, each value too (an alias bomb in the run's hyperparams is the run's file's, said so)
+        config = read_run_config(config_file, name)
         hyperparams = {key: value for key, value in config["hyperparams"].items() if key != "n_timesteps"}
         algo, env_id, config_path = config["algo"], config["env"], config.get("config")
-    except (yaml.YAMLError, TypeError, KeyError, AttributeError) as error:
-        raise ConfigError(f"{str(config_file)!r} is not the config.yml of a run ({type(error).__name__}: {error})") from None
+    except (TypeError, KeyError, AttributeError) as error:
+        raise ConfigError(f"{name} is not the config.yml of a run ({type(error).__name__}: {error})") from None
     options = RunOptions(vec_env=config.get("vec_env", "dummy"), engine=config.get("sac_backend", "sb3"), device=device)
     # Trust comes from the command line only, never from the folder (a run's config.yml records what train trusted)
     entry = load_entry(algo, env_id, config_path, hyperparams, trusted=trusted, engine=options.engine)
@@ -603,8 +605,9 @@ def _experiments(command: str, args: argparse.Namespace) -> int:
     if command == "table":
         print(write_table(args.out))
     elif command == "plot":
-        print(write_plot(args.out))
-        for path in [*write_diagnostics_plots(args.out), *write_train_log_plots(args.out)]:
+        found = scan(args.out)  # once: each run left out is named once, for all the figures
+        print(write_plot(args.out, found))
+        for path in [*write_diagnostics_plots(args.out, found), *write_train_log_plots(args.out, found)]:
             print(path)
     elif args.dry_run:
         dry_run(_protocol(args), args.out, args.workers, redo=args.redo)

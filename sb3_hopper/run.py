@@ -52,7 +52,7 @@ from sb3_hopper.callbacks.checkpoint import RunCheckpoint
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.callbacks.train_log import TRAIN_LOG_FREQ, TrainLogCallback
 from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_parameters
-from sb3_hopper.common.files import write_atomically
+from sb3_hopper.common.files import read_json, write_atomically
 from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
 from sb3_hopper.registry import Algo
@@ -277,24 +277,42 @@ def _marked_if_interrupted(folder: Path, model: BaseAlgorithm) -> Iterator[None]
 
 def _interruption(path: Path) -> dict[str, Any] | None:
     """What ``interrupted.json`` recorded of the stop a run resumes after (None: none); one that is not a record (cut
-    short by a kill, edited) is said so, rather than failing every rerun."""
-    if not path.is_file():
+    short by a kill, edited, nested too deep, a folder) is said so, rather than failing every rerun."""
+    if not (path.exists() or path.is_symlink()):
         return None
     try:
-        record = json.loads(path.read_text())
+        record = read_json(path)
     except (OSError, ValueError) as error:
         record = None
         reason = f"{type(error).__name__}: {error}"
     else:
         reason = "" if isinstance(record, dict) else f"{type(record).__name__}, not a record"
     if reason:
+        kept = f"; it is kept as {_kept_name(path)}" if path.is_dir() and not path.is_symlink() else ""
         warnings.warn(
-            f"{path} is unreadable ({reason}): the resumption records no interruption",
+            f"{path} is unreadable ({reason}): the resumption records no interruption{kept}",
             checkpoint.CheckpointWarning,
             stacklevel=3,
         )
         return {"unreadable": reason}
     return record
+
+
+def _kept_name(path: Path) -> Path:
+    """Where a folder in the place of ``interrupted.json`` is kept: ``interrupted.json.broken-N``, the first N free."""
+    index = 1
+    while path.with_name(f"{path.name}.broken-{index}").exists():
+        index += 1
+    return path.with_name(f"{path.name}.broken-{index}")
+
+
+def _clear_interruption(path: Path) -> None:
+    """``interrupted.json`` out of the way of the resumed run, once its resumption is recorded: removed, or a folder in
+    its place (someone's) kept under :func:`_kept_name`."""
+    if path.is_dir() and not path.is_symlink():
+        os.rename(path, _kept_name(path))
+    else:
+        path.unlink(missing_ok=True)
 
 
 # The judge of a run folder's checkpoint (sb3_hopper.experiments.judge.resumable): the checkpoint to resume from and
@@ -418,7 +436,7 @@ def run(
             "interrupted": _interruption(stopped),
         }]  # fmt: skip
         checkpoint.record_resumption(saved, resumed)  # a stop before the next checkpoint resumes from this one again
-        stopped.unlink(missing_ok=True)
+        _clear_interruption(stopped)
     folder.mkdir(parents=True, exist_ok=True)
     config = yaml.safe_dump(_config_record(spec, entry, model, timesteps), sort_keys=False)
     write_atomically(folder / "config.yml", lambda path: path.write_text(config))

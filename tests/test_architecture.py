@@ -110,13 +110,13 @@ def test_no_module_imports_by_name_at_run_time():
 # lives"): defined in sb3_hopper/experiments/judge.py, and nowhere else in the package
 JUDGE = "sb3_hopper.experiments.judge"
 RULES = (
-    "UNCOMPARED", "record_differences", "entry_changes", "entry_differences",  # a run's spec and entry
+    "UNCOMPARED", "record_differences", "spec_problem", "stopped_differences", "entry_changes", "entry_differences",
     "trained_timesteps", "_record_problem", "_curve_problem", "_csv_problem", "inspect_checkpoint", "broken_record",
     "resumable", "steps_left",  # a checkpoint, not taken at its word; budgets
     "MISSING_CONFIG", "REQUIRED_KEYS", "OPTIONAL_KEYS", "load_result", "identity_problem", "_entry_of", "read_run",
     "whole_work",  # a run folder's files and identity
     "read_record", "record_protocol", "differences", "check_protocol_change", "made_under_another",  # protocol
-    "check_ours", "check_rebuildable", "check_links",  # a folder of ours, no link out of it
+    "check_ours", "check_rebuildable", "check_links", "check_folders", "check_planned",  # a folder of ours, no link out
     "scan", "_check_entries",  # what a table counts
     "statistics_of", "normalizes", "check_statistics",  # a model's VecNormalize statistics
 )  # fmt: skip

@@ -592,6 +592,47 @@ def test_a_yaml_alias_bomb_is_a_bounded_line_within_seconds(tmp_path):
         assert "holds more than 100000 values once its YAML aliases are expanded" in line, line[:300]
 
 
+RUN_BOMB_SCRIPT = """
+import json, resource, sys, time
+resource.setrlimit(resource.RLIMIT_AS, (6 << 30, 6 << 30))  # a regression fails on memory instead of taking the machine
+from sb3_hopper.cli import main
+times = {}
+for argv in json.loads(sys.argv[1]):
+    start = time.perf_counter()
+    code = main(argv)
+    times[argv[0]] = (code, time.perf_counter() - start)
+print(json.dumps(times))
+"""
+
+
+def test_a_runs_config_yml_alias_bomb_is_bounded_in_table_and_evaluate(tmp_path):
+    # A run's config.yml, read by `table` (its entry keys) and `evaluate` (its entry), is bounded as a --config file is:
+    # the table ran 90 s before a MemoryError, and evaluate blamed the packaged config file. In a separate process,
+    # bounded in time and memory, so that a regression fails instead of taking the machine
+    import subprocess
+    import sys
+
+    out = tmp_path / "results"
+    small = ["--env", "Pendulum-v1", "--rows", "reinforce", "--seeds", "0", "1", "--timesteps", "400", "--eval-freq",
+             "200", "--eval-episodes", "1", "--final-episodes", "1", "--eval-envs", "1", "--workers", "1"]  # fmt: skip
+    assert main(["reproduce", *small, "--out", str(out)]) == 0
+    run = out / "runs" / "reinforce" / "seed1"
+    kept = "".join(line for line in (run / "config.yml").read_text().splitlines(True) if line.startswith(("algo", "env")))
+    indented = "".join(f"  {line}" for line in BOMB.splitlines(True))
+    (run / "config.yml").write_text(f"{kept}seed: 1\nhyperparams:\n{indented}")
+    argvs = [["table", str(out)], ["evaluate", str(run), "--episodes", "1"]]
+    done = subprocess.run([sys.executable, "-c", RUN_BOMB_SCRIPT, json.dumps(argvs)], capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    times = json.loads(done.stdout.strip().splitlines()[-1])
+    assert times["table"][0] == 0 and times["table"][1] < 10, (times, done.stderr[-2000:])
+    assert times["evaluate"][0] == 2 and times["evaluate"][1] < 10, (times, done.stderr[-2000:])
+    (left_out,) = [line for line in done.stderr.splitlines() if "is left out" in line]
+    assert "runs/reinforce/seed1 is left out: config.yml: 'hyperparams' holds more than 100000 values" in left_out
+    (refused,) = [line for line in done.stderr.splitlines() if line.startswith("sb3-hopper evaluate: error")]
+    assert f"{str(run / 'config.yml')!r}: 'hyperparams' holds more than 100000 values" in refused  # the run's file
+    assert len(refused) < 1000 and "zoo_configs" not in refused
+
+
 @pytest.mark.parametrize("algo", sorted({*registry.TUNED_NAMES, "ppo_zoo"}))
 def test_an_env_id_missing_from_a_tuned_file_fails_before_anything_is_built(algo, tmp_path, capsys, monkeypatch):
     import sb3_hopper.configs as configs

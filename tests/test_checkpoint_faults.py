@@ -211,9 +211,10 @@ def test_the_evaluation_state_is_the_curves_not_the_manifests(tmp_path):
 
 @pytest.mark.parametrize(
     "changes",
-    [{"train_seconds": "abc"}, {"train_seconds": -1e9}, {"resumed": "x"}, {"evaluation": []}, {"timesteps": "800"}],
-    ids=["seconds-text", "seconds-negative", "resumed-text", "evaluation-list", "timesteps-text"],
-)
+    [{"train_seconds": "abc"}, {"train_seconds": -1e9}, {"train_seconds": 1e300}, {"resumed": "x"}, {"evaluation": []},
+     {"timesteps": "800"}],
+    ids=["seconds-text", "seconds-negative", "seconds-1e300", "resumed-text", "evaluation-list", "timesteps-text"],
+)  # fmt: skip
 def test_a_manifest_of_typed_garbage_is_a_broken_checkpoint(tmp_path, changes):
     folder = tmp_path / "run"
     _edit(_stopped(folder), **changes)
@@ -221,6 +222,87 @@ def test_a_manifest_of_typed_garbage_is_a_broken_checkpoint(tmp_path, changes):
         result = run(_spec(), folder, resume=resumable)
     assert result["resumed"] == [] and result["timesteps"] == 1200 and result["fps"] > 0
     assert (folder / "checkpoint.broken-1").is_dir()
+
+
+def _curve_edit(saved, change):
+    path = saved / "evaluation.npz"
+    with np.load(path) as loaded:
+        arrays = dict(loaded)
+    change(arrays)
+    np.savez(path, **arrays)
+
+
+def _nan_step(arrays):
+    arrays["timesteps"] = arrays["timesteps"].astype(float)
+    arrays["timesteps"][1] = np.nan
+
+
+def _nan_returns(arrays):
+    arrays["results"][1, :] = np.nan
+
+
+def _nested_data(saved):
+    """model.zip with its data entry (JSON) nested 100,000 deep, its other entries as they were."""
+    import zipfile
+
+    path = saved / "model.zip"
+    with zipfile.ZipFile(path) as archive:
+        entries = {info.filename: archive.read(info) for info in archive.infolist()}
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, data in entries.items():
+            archive.writestr(name, "[" * 100_000 + "]" * 100_000 if name == "data" else data)
+
+
+NESTED = "[" * 100_000 + "]" * 100_000  # JSON nested deeper than Python's stack: json.loads raises RecursionError
+# Each made every rerun fail with a traceback (a NaN step: int(); steps as strings: np.diff; nesting: RecursionError) or
+# resumed a run whose NaN returns could never be counted, or deleted the stopped run without a word (a file)
+CRASHED = {
+    "nan-timestep": (lambda saved: _curve_edit(saved, _nan_step), r"evaluation\.npz: its timesteps .* are not counts"),
+    "timesteps-as-text": (lambda saved: _curve_edit(saved, lambda a: a.update(timesteps=a["timesteps"].astype(str))),
+                          r"evaluation\.npz: it is not a curve"),
+    "nan-returns": (lambda saved: _curve_edit(saved, _nan_returns), r"evaluation\.npz: it holds non-finite returns"),
+    "nested-checkpoint-json": (lambda saved: (saved / "checkpoint.json").write_text(NESTED), r"checkpoint\.json is"),
+    "nested-model-data": (_nested_data, r"model\.zip is unreadable \(its data entry is nested too deep"),
+    "checkpoint-a-file": (lambda saved: (shutil.rmtree(saved), saved.write_text("my notes\n")),
+                          r"checkpoint is a file, not a checkpoint's folder"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", CRASHED)
+def test_a_checkpoint_that_failed_every_rerun_is_set_aside_and_the_run_starts_again(tmp_path, case):
+    folder = tmp_path / "run"
+    saved = _stopped(folder)
+    spoil, why = CRASHED[case]
+    spoil(saved)
+    with pytest.warns(UserWarning, match=rf"checkpoint: {why}.*set aside as .*checkpoint\.broken-1"):
+        result = run(_spec(), folder, resume=resumable)
+    assert result["timesteps"] == 1200 and result["resumed"] == [] and _curve(folder) == CURVE
+    aside = folder / "checkpoint.broken-1"
+    if case == "checkpoint-a-file":  # kept, with the stopped run's files beside it
+        assert (aside / "checkpoint").read_text() == "my notes\n" and (aside / "run" / "evaluations.npz").is_file()
+    else:
+        assert (aside / "model.zip").is_file()
+    assert checkpoint.find(folder) is None
+
+
+@pytest.mark.parametrize("how", ["folder", "nested"])
+def test_an_interruption_record_that_is_a_folder_or_nested_too_deep_is_said_and_the_run_resumes(tmp_path, how):
+    folder = tmp_path / "run"
+    _stopped(folder)
+    record = folder / "interrupted.json"
+    record.unlink()
+    if how == "folder":  # someone's folder: kept, under another name
+        record.mkdir()
+        (record / "mine.txt").write_text("mine\n")
+    else:
+        record.write_text(NESTED)
+    with pytest.warns(UserWarning, match=r"interrupted\.json is unreadable \((IsADirectoryError|ValueError: nested)"):
+        result = run(_spec(), folder, resume=resumable)
+    (resumed,) = result["resumed"]
+    assert resumed["timesteps"] == 800 and "unreadable" in resumed["interrupted"] and result["timesteps"] == 1200
+    assert not record.exists()
+    if how == "folder":
+        assert (folder / "interrupted.json.broken-1" / "mine.txt").read_text() == "mine\n"
 
 
 def test_an_unreadable_interruption_record_is_said_and_the_run_resumes(tmp_path):

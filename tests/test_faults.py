@@ -274,6 +274,20 @@ def test_a_run_is_its_own_record_not_its_folder_name(results, capsys):
     assert "`runs/one_step_ac/seed1`: its result.json is of reinforce seed 1, its folder of one_step_ac seed 1" in text
 
 
+def test_a_run_renamed_into_another_seed_is_refused_before_its_seed_is_trained(results, capsys):
+    shutil.move(results / "runs" / "reinforce" / "seed1", results / "runs" / "reinforce" / "seed7")
+    table_before = (results / "table.md").read_bytes()
+    capsys.readouterr()
+    for dry in ([], ["--dry-run"]):
+        assert exit_code(["reproduce", *SMALL, "--seeds", "0", "1", "--out", str(results), *dry]) == 2
+        err = capsys.readouterr().err
+        assert "runs/reinforce/seed7 records the run reinforce seed 1, which this call would train into " in err
+        assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    # Nothing trained (it was, and only then refused): no seed1, no temporary folder, the table of before
+    assert sorted(path.name for path in (results / "runs" / "reinforce").iterdir()) == ["seed0", "seed7"]
+    assert (results / "table.md").read_bytes() == table_before
+
+
 def test_a_run_of_before_its_spec_is_checked_on_what_it_recorded_itself(results, capsys):
     # A run whose result.json records no spec (made before it): its config.yml still says its budget
     path = results / "runs" / "reinforce" / "seed1" / "result.json"
@@ -335,6 +349,20 @@ GARBAGE = {
                          "non-finite returns"),
     "config.yml a list": ("config.yml", "- 1\n- 2\n", "config.yml is not a run's record"),
     "config.yml keys of two types": ("config.yml", "hyperparams:\n  1: 2\n  gamma: 0.99\n", "config.yml is not a run's"),
+    # Each of these stopped the table and plot (a traceback, or an error naming no file) or was counted as it came
+    "nested too deep": ("result.json", "[" * 100_000 + "]" * 100_000, "nested deeper than Python's stack"),
+    "spec options a string": ("result.json", lambda result: {**result, "spec": {**result["spec"], "options": "x"}},
+                              "its spec's options is 'x': expected a mapping of run options"),
+    "a forged auc": ("result.json", lambda result: {**result, "auc": 5e9}, "auc 5000000000.0 does not match its evaluations"),
+    "a forged auc_normalized": ("result.json", lambda result: {**result, "auc_normalized": 12345},
+                                "auc_normalized 12345 does not match its evaluations.npz"),
+    "a NaN timestep": ("evaluations.npz", lambda curve: {**curve, "timesteps": np.array([0.0, np.nan, 600.0])},
+                       "its timesteps [0.0, nan, 600.0] are not counts of timesteps"),
+    "complex returns": ("evaluations.npz", lambda curve: {**curve, "results": curve["results"] + 1j}, "not a curve"),
+    "steps out of order": ("evaluations.npz", lambda curve: {**curve, "timesteps": np.array([600, 0, 10**18])},
+                           "not one a timestep, in order"),
+    "steps past the budget": ("evaluations.npz", lambda curve: {**curve, "timesteps": curve["timesteps"] * 1000},
+                              "its evaluations end at 600000, past the run's"),
 }  # fmt: skip
 
 
@@ -344,9 +372,11 @@ def test_typed_garbage_in_a_run_is_a_named_left_out_run(results, capsys, case):
     path = results / "runs" / "reinforce" / "seed1" / name
     if name == "result.json":
         text = path.read_text()
-        path.write_text(text[:30] if content is None else json.dumps(content(json.loads(text))))
+        path.write_text(text[:30] if content is None else content if isinstance(content, str) else
+                        json.dumps(content(json.loads(text))))  # fmt: skip
     elif name == "evaluations.npz":
-        np.savez(path, **content)
+        with np.load(path) as curve:
+            np.savez(path, **(content(dict(curve)) if callable(content) else content))
     else:
         path.write_text(content)
     code, text, err = table(results, capsys)
@@ -354,6 +384,19 @@ def test_typed_garbage_in_a_run_is_a_named_left_out_run(results, capsys, case):
     (line,) = [line for line in text.splitlines() if line.startswith("- `runs/reinforce/seed1`")]
     assert message in line and "runs/reinforce/seed1 is left out" in err
     assert exit_code(["plot", str(results)]) == 0 and "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+def test_a_result_that_is_no_regular_file_is_never_read_and_is_named(results, capsys, kind):
+    path = results / "runs" / "reinforce" / "seed1" / "result.json"
+    path.unlink()
+    if kind == "fifo":
+        os.mkfifo(path)  # its read waited for a writer forever
+    else:
+        path.symlink_to("/dev/zero")  # its read filled the memory
+    code, text, err = table(results, capsys)
+    assert code == 0 and row_line(text).startswith("| REINFORCE without GAE | 1 |")
+    assert "runs/reinforce/seed1 is left out: result.json is unreadable (ValueError: not a regular file" in err
 
 
 def test_a_garbage_diagnostics_file_is_named_and_the_figures_are_made(results, capsys):

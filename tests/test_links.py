@@ -195,6 +195,45 @@ def test_a_dangling_run_folder_link_is_refused_and_a_link_to_a_file_is_read(resu
     assert notes.read_text() == "mine\n"
 
 
+@pytest.mark.parametrize("where", ["runs", "superseded", "runs/reinforce", "runs/reinforce/.seed2.tmp"])
+@pytest.mark.parametrize("dry", [False, True], ids=["run", "dry run"])
+def test_a_file_where_a_folder_belongs_is_one_sentence_and_kept(results, capsys, where, dry):
+    (results / "runs" / "reinforce" / "seed1" / "result.json").write_text("{")  # a run to move to superseded/ too
+    path = results / where
+    if path.is_dir():
+        shutil.rmtree(path)
+    path.write_text("my notes\n")
+    kept = tree(results)
+    capsys.readouterr()
+    argv = ["reproduce", *SMALL, "--seeds", "0", "1", "2", "--out", str(results), *(["--dry-run"] if dry else [])]
+    assert exit_code(argv) == 2  # a worker's traceback for each run, or a bare errno, before
+    err = capsys.readouterr().err
+    assert f"error: {path} is a file where reproduce needs a folder" in err and "move it away" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    lock = {".lock"}  # the lock's line (of this call's process) aside
+    assert {key: value for key, value in tree(results).items() if key not in lock} == {
+        key: value for key, value in kept.items() if key not in lock
+    }  # the file, and every run: nothing read into, moved or removed
+
+
+@pytest.mark.parametrize("how", ["nested", "folder"])
+def test_a_record_nested_too_deep_or_a_folder_is_one_sentence_naming_it(results, capsys, how):
+    record = results / "protocol.json"
+    if how == "nested":
+        record.write_text('{"a": ' * 50_000 + "1" + "}" * 50_000)
+    else:
+        record.unlink()
+        record.mkdir()
+    why = "ValueError: nested deeper than Python's stack" if how == "nested" else "IsADirectoryError"
+    for argv in (["table", str(results)], ["reproduce", *SMALL, "--seeds", "0", "1", "--out", str(results)]):
+        capsys.readouterr()
+        # Before: a RecursionError naming no file (exit 1); a folder, a table as of a folder without a record, and
+        # reproduce's "no protocol.json, and it holds ..., protocol.json"
+        assert exit_code(argv) == 2
+        err = capsys.readouterr().err
+        assert f"{record} is unreadable ({why}" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
 @pytest.mark.parametrize("kind", ["folder", "fifo"])
 def test_a_lock_that_is_no_file_is_a_sentence_or_replaced(results, capsys, kind):
     (results / ".lock").unlink()

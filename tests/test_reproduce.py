@@ -14,6 +14,7 @@ pytest.importorskip("scipy")
 
 import sb3_hopper.experiments.judge as judge
 import sb3_hopper.experiments.reproduce as reproduce_module
+from sb3_hopper.callbacks.auc_eval import curve_auc
 from sb3_hopper.cli import main
 from sb3_hopper.experiments.report import iqm_ci, load_runs, row_label, write_table
 from sb3_hopper.experiments.reproduce import Protocol, reproduce
@@ -127,7 +128,7 @@ def test_a_run_made_with_an_entry_edited_since_is_not_reused(tmp_path):
     assert label in write_table(tmp_path)
     # A config.yml that cannot be read is not reused either, and says so
     config.write_text("hyperparams: [unclosed")
-    with pytest.raises(reproduce_module.ReproduceError, match=r"config.yml is unreadable \(\w+\)"):
+    with pytest.raises(reproduce_module.ReproduceError, match=r"config.yml is not valid YAML: while parsing"):
         reproduce_module.plan(protocol, tmp_path)
 
 
@@ -164,12 +165,14 @@ def test_a_legacy_run_keeps_the_evaluation_schedule_of_its_curve_when_the_record
     reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
     path = tmp_path / "runs" / "reinforce" / "seed0" / "result.json"
     result = json.loads(path.read_text())
-    path.write_text(json.dumps({key: value for key, value in result.items() if key != "spec"}))  # a run of before it
     # Evaluations come at the first step on or after each multiple of 200 (past it where the envs' steps overshoot)
     curve = tmp_path / "runs" / "reinforce" / "seed0" / "evaluations.npz"
     with np.load(curve) as arrays:
         saved = {**arrays, "timesteps": np.array([0, 204, 400])}
     np.savez(curve, **saved)
+    auc = dict(zip(("auc", "auc_normalized"), curve_auc(saved["timesteps"], saved["results"].mean(axis=1)), strict=True))
+    result = {key: value for key, value in {**result, **auc}.items() if key != "spec"}  # a run of before it, its AUC
+    path.write_text(json.dumps(result))  # its curve's
     assert "| REINFORCE without GAE | 1 |" in write_table(tmp_path)  # its curve: 1 episode every 200 steps, as recorded
     record = json.loads((tmp_path / "protocol.json").read_text())
     for key, value in (("eval_episodes", 20), ("eval_freq", 100)):
@@ -358,17 +361,23 @@ def test_the_final_score_is_the_mean_of_the_last_three_evaluations(results, tmp_
     run = tmp_path / "runs" / "reinforce" / "seed0"
     run.mkdir(parents=True)
     result = {**json.loads((results / "runs" / "reinforce" / "seed0" / "result.json").read_text()), "performance": 100.0}
-    (run / "result.json").write_text(json.dumps(result))
     (run / "config.yml").write_bytes((results / "runs" / "reinforce" / "seed0" / "config.yml").read_bytes())
     curve = [[0.0, 20.0], [100.0, 100.0], [70.0, 90.0], [80.0, 80.0], [60.0, 80.0]]  # 2 episodes an evaluation
-    np.savez(run / "evaluations.npz", timesteps=np.arange(5) * 200, results=np.array(curve), ep_lengths=np.ones((5, 2)))
+
+    def write(curve):  # the curve, and result.json with its AUC (the table takes none that is not its curve's)
+        np.savez(run / "evaluations.npz", timesteps=np.arange(5) * 200, results=np.array(curve), ep_lengths=np.ones((5, 2)))
+        auc, normalized = curve_auc(np.arange(5) * 200, np.array(curve).mean(axis=1))
+        made = {**result, "timesteps": 800, "auc": auc, "auc_normalized": normalized}  # a run of 800 steps
+        (run / "result.json").write_text(json.dumps(made))
+
+    write(curve)
     (loaded,) = load_runs(tmp_path)
     assert loaded["final"] == pytest.approx(np.mean([70, 90, 80, 80, 60, 80])) and loaded["kept"] is False  # 76.7 < 80
     assert loaded["best_eval_at"] == 200  # the second evaluation, the first with the best mean
     table = write_table(tmp_path)
     assert "| 77 ± 0 | 0/1 |" in table and "final" in (tmp_path / "results.csv").read_text().splitlines()[0]
     curve[2] = [90.0, 90.0]
-    np.savez(run / "evaluations.npz", timesteps=np.arange(5) * 200, results=np.array(curve), ep_lengths=np.ones((5, 2)))
+    write(curve)
     assert load_runs(tmp_path)[0]["kept"] is True and "| 80 ± 0 | 1/1 |" in write_table(tmp_path)  # 80 = 0.8 x 100
 
 
@@ -403,7 +412,7 @@ def test_the_dry_run_refuses_a_folder_in_use_and_takes_redo_as_the_run_does(tmp_
     assert (out / "runs" / "reinforce" / "seed0" / "result.json").is_file() and not (out / "superseded").exists()
 
 
-def test_a_stopped_run_of_another_protocol_moves_to_superseded_not_away(tmp_path):
+def test_a_stopped_run_of_another_protocol_moves_to_superseded_not_away(tmp_path, capsys):
     from envs import InterruptAt
 
     from sb3_hopper.experiments.protocol import run_spec
@@ -415,8 +424,11 @@ def test_a_stopped_run_of_another_protocol_moves_to_superseded_not_away(tmp_path
         run(run_spec("reinforce", 0, made), work, callbacks=[InterruptAt(450)])
     assert (work / "checkpoint" / "checkpoint.json").is_file()
     # --redo under another protocol (or an entry edited since): the run starts anew, the stopped one is kept aside
+    capsys.readouterr()
     reproduce_module.train_run("reinforce", 0, replace(made, eval_episodes=2), tmp_path)
     (kept,) = tmp_path.glob("superseded/*/reinforce/.seed0.tmp")
+    said = f"warning: {work} holds a stopped run of another spec or entry (eval_episodes: 1 -> 2): it is moved to {kept}"
+    assert said in capsys.readouterr().err  # the steps it had trained are not dropped without a word
     assert (kept / "checkpoint" / "checkpoint.json").is_file() and (kept / "interrupted.json").is_file()
     assert (tmp_path / "runs" / "reinforce" / "seed0" / "result.json").is_file() and not work.exists()
 
@@ -493,3 +505,41 @@ def test_a_whole_run_left_in_its_temporary_folder_is_taken_not_trained_again(tmp
     (final.parent / ".seed0.tmp" / "config.yml").unlink()
     assert judge.whole_work(tmp_path, "reinforce", 0, other) is None
     assert judge.steps_left(tmp_path, "reinforce", 0, other) == other.timesteps
+
+
+def _nan_step(run):
+    with np.load(run / "evaluations.npz") as curve:
+        arrays = dict(curve)
+    np.savez(run / "evaluations.npz", **{**arrays, "timesteps": arrays["timesteps"].astype(float) * [1, np.nan, 1]})
+
+
+def _spec_garbage(run):
+    result = json.loads((run / "result.json").read_text())
+    (run / "result.json").write_text(json.dumps({**result, "spec": {**result["spec"], "options": "dummy"}}))
+
+
+# Each made every reproduce fail (a RecursionError, an AttributeError in the spec's compare) or the table stop
+CORRUPT = {
+    "result.json nested too deep": (lambda run: (run / "result.json").write_text("[" * 100_000 + "]" * 100_000),
+                                    "result.json is unreadable (ValueError: nested deeper than Python's stack"),
+    "spec options a string": (_spec_garbage, "result.json: its spec's options is 'dummy'"),
+    "a NaN timestep": (_nan_step, "evaluations.npz: its timesteps [0.0, nan, 400.0] are not counts of timesteps"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", CORRUPT)
+def test_a_corrupt_run_is_moved_aside_and_done_again(tmp_path, capsys, case):
+    protocol = Protocol(**{**ON_POLICY, "rows": ("reinforce",), "seeds": (0, 1)})
+    reproduce(protocol, tmp_path, workers=1, echo=lambda _: None)
+    run = tmp_path / "runs" / "reinforce" / "seed1"
+    spoil, why = CORRUPT[case]
+    spoil(run)
+    kept = {path.name: path.read_bytes() for path in run.iterdir()}
+    capsys.readouterr()
+    assert main(["table", str(tmp_path)]) == 0 and f"runs/reinforce/seed1 is left out: {why}" in capsys.readouterr().err
+    messages: list[str] = []
+    runs = reproduce(protocol, tmp_path, workers=1, echo=messages.append)
+    assert not any("error" in result for result in runs) and len(load_runs(tmp_path)) == 2
+    assert any(f"seed1 is not a whole run ({why}" in message and "moved to superseded/" in message for message in messages)
+    (aside,) = tmp_path.glob("superseded/*/reinforce/seed1")
+    assert {path.name: path.read_bytes() for path in aside.iterdir()} == kept  # kept as it was

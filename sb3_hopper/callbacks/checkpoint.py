@@ -51,7 +51,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_hopper.callbacks.auc_eval import AUCEvalCallback
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.callbacks.train_log import TrainLogCallback
-from sb3_hopper.common.files import write_atomically
+from sb3_hopper.common.files import read_json, write_atomically
 
 CHECKPOINT = "checkpoint"
 FORMAT = "sb3-hopper checkpoint"
@@ -129,10 +129,11 @@ def _fsynced(folder: Path) -> None:
 def find(folder: Path) -> Path | None:
     """
     The run folder's last checkpoint: ``checkpoint/`` whatever it holds (it appears whole, by a rename: one with a file
-    missing, its ``checkpoint.json`` too, was damaged since, and is found to be set aside, not trained over), else
-    ``checkpoint.old/`` (whole between the two renames of a checkpoint), or None.
+    missing, its ``checkpoint.json`` too, was damaged since, and is found to be set aside, not trained over), and
+    whatever it is (a file of that name is no checkpoint: found, to be set aside with the stopped run's files, not
+    removed with them), else ``checkpoint.old/`` (whole between the two renames of a checkpoint), or None.
     """
-    if (folder / CHECKPOINT).is_dir():
+    if (folder / CHECKPOINT).exists():
         return folder / CHECKPOINT
     if (folder / f"{CHECKPOINT}.old" / "checkpoint.json").is_file():
         return folder / f"{CHECKPOINT}.old"
@@ -142,8 +143,8 @@ def find(folder: Path) -> Path | None:
 def read(checkpoint: Path) -> dict[str, Any] | None:
     """A checkpoint's ``checkpoint.json``, or None where it is not one (unreadable, or of another format)."""
     try:
-        manifest = json.loads((checkpoint / "checkpoint.json").read_text())
-    except (OSError, ValueError):
+        manifest = read_json(checkpoint / "checkpoint.json")
+    except (OSError, ValueError):  # a folder, a FIFO, nested too deep too (read_json)
         return None
     return manifest if isinstance(manifest, dict) and manifest.get("format") == FORMAT else None
 
@@ -152,7 +153,7 @@ def record_resumption(checkpoint: Path, resumed: list[dict[str, Any]]) -> None:
     """Write ``resumed`` (the resumptions so far, the one starting now included) into the checkpoint's
     ``checkpoint.json``, whole: a run stopped again before its next checkpoint resumes from this one, and keeps them."""
     path = checkpoint / "checkpoint.json"
-    text = json.dumps({**json.loads(path.read_text()), "resumed": resumed}, indent=2) + "\n"
+    text = json.dumps({**read_json(path), "resumed": resumed}, indent=2) + "\n"
     write_atomically(path, lambda work: work.write_text(text))
 
 
@@ -164,12 +165,18 @@ def remove(folder: Path) -> None:
 
 def set_aside(checkpoint: Path) -> Path:
     """Rename a checkpoint that cannot be resumed from to ``checkpoint.broken-N`` beside it (the first N free): kept as
-    it is, never found again (:func:`find`) nor removed (:func:`remove`)."""
+    it is, never found again (:func:`find`) nor removed (:func:`remove`). A file in a checkpoint's place goes into a
+    folder of that name, as ``checkpoint.broken-N/checkpoint``: the stopped run's files join it there
+    (:func:`set_aside_run`)."""
     index = 1
     while (checkpoint.parent / f"{CHECKPOINT}.broken-{index}").exists():
         index += 1
     target = checkpoint.parent / f"{CHECKPOINT}.broken-{index}"
-    os.rename(checkpoint, target)
+    if checkpoint.is_dir():
+        os.rename(checkpoint, target)
+    else:
+        target.mkdir()
+        os.rename(checkpoint, target / checkpoint.name)
     return target
 
 
@@ -177,7 +184,7 @@ def set_aside_run(folder: Path, aside: Path) -> None:
     """Move the run folder's files of the stopped run (its curve, best model, logs, ``interrupted.json``) into
     ``aside/run/`` (a checkpoint set aside): a run started again from scratch begins in a folder of its own files."""
     for name in _STOPPED_RUN_FILES:
-        if (folder / name).is_file():
+        if (folder / name).exists() or (folder / name).is_symlink():  # a folder in a file's place too: kept with them
             (aside / "run").mkdir(exist_ok=True)
             os.replace(folder / name, aside / "run" / name)
 

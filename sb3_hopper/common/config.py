@@ -413,25 +413,60 @@ def check_normalize(kwargs: dict[str, Any], where: str) -> dict[str, Any]:
     return kwargs
 
 
-def read_config(path: str | Path) -> dict[str, Any]:
-    """A zoo-format YAML file as a mapping of env ids to entries, or a ConfigError saying what is wrong with it."""
+def read_yaml(path: str | Path, name: str | None = None) -> Any:
+    """
+    A YAML file read within bounds: a regular file of at most ``MAX_CONFIG_BYTES`` (a FIFO or a device is never
+    opened), in UTF-8, through PyYAML's safe loader (no Python tags), nested within Python's stack; a ConfigError
+    saying what is wrong with it otherwise. The reader of ``--config`` files (:func:`read_config`) and of a run's
+    ``config.yml`` (:func:`read_run_config`).
+
+    :param path: the file
+    :param name: how the messages name it (default: ``config file 'PATH'``)
+    """
     path = Path(path)
-    name = shown(str(path))
+    name = name or f"config file {shown(str(path))}"
     try:
         size, exists = (path.stat().st_size if path.is_file() else None), path.exists()
     except (OSError, ValueError):  # a name too long, a NUL in it
         size, exists = None, False
     if size is None:
-        raise ConfigError(f"config file {name} {'is not a regular file' if exists else 'does not exist'}")
+        raise ConfigError(f"{name} {'is not a regular file' if exists else 'does not exist'}")
     if size > MAX_CONFIG_BYTES:
-        raise ConfigError(f"config file {name} has {size} bytes: accepted are config files of up to {MAX_CONFIG_BYTES}")
+        raise ConfigError(f"{name} has {size} bytes: accepted are config files of up to {MAX_CONFIG_BYTES}")
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except (yaml.YAMLError, UnicodeDecodeError) as error:
         problem = " ".join(str(error).split())  # PyYAML's message spans lines: one line, bounded
-        raise ConfigError(f"config file {name} is not valid YAML: {cut(problem)}") from None
+        raise ConfigError(f"{name} is not valid YAML: {cut(problem)}") from None
     except (ValueError, RecursionError) as error:  # an integer of more than 4300 digits; nesting deeper than Python's stack
-        raise ConfigError(f"config file {name} is not valid YAML: {type(error).__name__}: {cut(str(error))}") from None
+        raise ConfigError(f"{name} is not valid YAML: {type(error).__name__}: {cut(str(error))}") from None
+    except OSError as error:  # removed or made unreadable since the stat
+        raise ConfigError(f"{name} is unreadable ({type(error).__name__}: {cut(str(error))})") from None
+
+
+def read_config(path: str | Path) -> dict[str, Any]:
+    """A zoo-format YAML file as a mapping of env ids to entries, or a ConfigError saying what is wrong with it."""
+    data = read_yaml(path)
     if not isinstance(data, dict):
-        raise ConfigError(f"config file {name} must map env ids to hyperparameters")
+        raise ConfigError(f"config file {shown(str(path))} must map env ids to hyperparameters")
+    return data
+
+
+def read_run_config(path: str | Path, name: str | None = None) -> dict[str, Any]:
+    """
+    A run's ``config.yml`` (which :func:`sb3_hopper.run.run` writes) read as a ``--config`` file is (:func:`read_yaml`),
+    and each of its values bounded once YAML's aliases are expanded (:func:`check_size`): a file of a few lines can
+    hold a value of a billion items, which costs nothing to read and the machine's memory to compare or print.
+
+    :param path: the file
+    :param name: how the messages name it (default: ``'PATH'``)
+    :return: its mapping (its keys as they are: the caller checks those it reads)
+    :raises ConfigError: it is not a mapping, or one of the reasons of :func:`read_yaml` or :func:`check_size`
+    """
+    name = name or shown(str(path))
+    data = read_yaml(path, name)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{name} is not a run's record ({type(data).__name__}, not a mapping)")
+    for key, value in data.items():
+        check_size(key, value, name)
     return data

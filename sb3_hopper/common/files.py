@@ -1,15 +1,23 @@
 """Files of a run written whole or not at all: a full disk, a kill or a second Ctrl-C mid-write never leaves a
 truncated file in place of a good one. A file is written to a temporary name beside it and renamed over its name, so
 a symbolic link there is replaced, never written through, and a file hard-linked elsewhere (``cp -al``) keeps its
-other names' content; :func:`own_files` does the same for a folder whose files are about to be written in place."""
+other names' content; :func:`own_files` does the same for a folder whose files are about to be written in place.
+:func:`read_json` reads one of a run's JSON records back, bounded: a FIFO, a device or a nesting too deep for
+Python's stack is an error naming what it is, never a hang, a machine's memory or a RecursionError."""
 
 import contextlib
 import functools
+import json
 import os
 import shutil
+import stat
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+# The largest JSON record of a run or a results folder read back (result.json, protocol.json, checkpoint.json,
+# interrupted.json are a few kB; protocol.json of a large folder some more)
+MAX_RECORD_BYTES = 16 << 20
 
 
 def temporary_name(path: Path) -> Path:
@@ -85,3 +93,29 @@ def own_files(folder: Path) -> list[Path]:
                 write_atomically(path, functools.partial(shutil.copy2, path))  # a new file: the other names keep theirs
                 replaced.append(path)
     return replaced
+
+
+def read_json(path: Path, limit: int = MAX_RECORD_BYTES) -> Any:
+    """
+    The JSON value of the file ``path``, read bounded: a regular file (a link to one is followed) of at most ``limit``
+    bytes, in UTF-8, nested no deeper than Python's stack allows.
+
+    :raises OSError: the file is missing or cannot be read (a folder: IsADirectoryError)
+    :raises ValueError: it is not JSON, is nested too deep, is larger than ``limit`` or is not a regular file (a FIFO
+        would block the read, a device such as ``/dev/zero`` never ends); the message says which
+    """
+    mode = os.stat(path).st_mode
+    if stat.S_ISDIR(mode):
+        raise IsADirectoryError(21, "Is a directory", str(path))
+    if not stat.S_ISREG(mode):
+        raise ValueError("not a regular file (a FIFO, a device or a socket)")
+    with open(path, "rb") as file:
+        data = file.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"larger than {limit} bytes")
+    try:
+        return json.loads(data)
+    except RecursionError:
+        raise ValueError("nested deeper than Python's stack can read (RecursionError)") from None
+    except MemoryError:
+        raise ValueError("too large to read (MemoryError)") from None

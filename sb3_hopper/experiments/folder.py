@@ -15,6 +15,7 @@ which folders it refuses. Each of the folder's files is written to a temporary n
 (a ``cp -rs`` copy's) is replaced and a file hard-linked elsewhere (``cp -al``) keeps its other names' content.
 """
 
+import contextlib
 import json
 import re
 import sys
@@ -27,6 +28,7 @@ import numpy as np
 import yaml
 
 from sb3_hopper import registry
+from sb3_hopper.common.config import ConfigError, read_run_config
 from sb3_hopper.common.files import write_atomically
 from sb3_hopper.experiments.protocol import Protocol, result_row, run_dir, run_spec
 from sb3_hopper.run import accepted_overrides, load_spec_entry
@@ -116,11 +118,10 @@ def run_fields(result: dict[str, Any], folder: Path, legacy: Protocol | None) ->
     fields = {key: getattr(base, key) for key in FOLDER_FIELDS}
     fields.update(env_id=result["env"], extra=_row_extra(result["row"], base.extra), eval_at_start=True)
     fields.update({key: result[key] for key in ("final_episodes", "eval_envs") if key in result})
-    try:
-        recorded = yaml.safe_load((folder / "config.yml").read_text())
-        fields["timesteps"] = recorded["hyperparams"]["n_timesteps"]
-    except (OSError, yaml.YAMLError, TypeError, KeyError):
-        pass  # a run of before config.yml: its budget is the record's
+    # Bounded as a --config file (an alias bomb is refused, not expanded); a run of before config.yml: its budget is the
+    # record's (an unreadable config.yml is left out elsewhere)
+    with contextlib.suppress(ConfigError, TypeError, KeyError):
+        fields["timesteps"] = read_run_config(folder / "config.yml")["hyperparams"]["n_timesteps"]
     try:  # its evaluation schedule, as its curve has it: a record edited since does not relabel it
         with np.load(folder / "evaluations.npz") as curve:
             steps, shape = np.asarray(curve["timesteps"]), np.shape(curve["results"])

@@ -4,19 +4,24 @@
 Every rule of the experiments layer is a function here (docs/architecture.md, "Where each rule lives"):
 
 * **identity**: a run's ``result.json`` and its ``spec`` record the row and seed of its folder, and no other folder
-  of a results folder records the same (:func:`identity_problem`, :func:`scan`);
-* **protocol**: a run is reused only where what it was made under is what is asked (:func:`record_differences`; for
-  a run of before that record, :func:`~sb3_hopper.experiments.folder.run_fields`), and a results folder is of one
-  protocol, its record of a version this sb3-hopper reads (:func:`read_record`, :func:`record_protocol`,
+  of a results folder records the same, nor would once a call has trained its runs (:func:`identity_problem`,
+  :func:`scan`, :func:`check_planned`);
+* **protocol**: a run is reused only where what it was made under is what is asked (:func:`record_differences`, its
+  spec of the types its writer gives it, :func:`spec_problem`; for a run of before that record,
+  :func:`~sb3_hopper.experiments.folder.run_fields`; a stopped run, :func:`stopped_differences`), and a results
+  folder is of one protocol, its record of a version this sb3-hopper reads (:func:`read_record`, :func:`record_protocol`,
   :func:`differences`, :func:`check_protocol_change`, :func:`made_under_another`);
 * **entry**: the entry keys a run's ``config.yml`` records are those of its entry as it reads now
   (:func:`entry_changes`, :func:`entry_differences`), and those of its row's other runs in a table
   (:func:`_check_entries`);
-* **whole files**: a run's ``result.json`` and ``evaluations.npz`` are whole and of the right types
-  (:func:`load_result`, :func:`read_run`, :func:`whole_work`); a checkpoint is not taken at its word, its record is
-  checked against its files (:func:`inspect_checkpoint`, :func:`resumable`);
+* **whole files**: a run's ``result.json`` and ``evaluations.npz`` are whole and of the right types, its AUC its
+  curve's (:func:`load_result`, :func:`read_run`, :func:`whole_work`); a curve is one (:func:`_curve_problem`, for a
+  run and a checkpoint); every file is read bounded (its size, its nesting; a run's ``config.yml`` as a ``--config``
+  file); a checkpoint is not taken at its word, its record is checked against its files (:func:`inspect_checkpoint`,
+  :func:`resumable`);
 * **no link out of the folder**: a results folder whose folders are symbolic links is refused, and so is a path that
-  is not a results folder of ours (:func:`check_links`, :func:`check_ours`, :func:`check_rebuildable`);
+  is not a results folder of ours, or a file where a folder of it belongs (:func:`check_links`, :func:`check_ours`,
+  :func:`check_folders`, :func:`check_rebuildable`);
 * **budgets reached**: a checkpoint is ``finished`` only at its run's budget, and a run has the steps its model has
   not trained left (:func:`inspect_checkpoint`, :func:`steps_left`);
 * **statistics present**: a model of a run that normalizes its observations is not scored without its VecNormalize
@@ -36,7 +41,7 @@ import os
 import warnings
 import zipfile
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -47,9 +52,11 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_hopper import registry
 from sb3_hopper.callbacks import checkpoint
+from sb3_hopper.callbacks.auc_eval import curve_auc
 from sb3_hopper.callbacks.checkpoint import UNREADABLE, BrokenCheckpoint, CheckpointWarning
-from sb3_hopper.common.checks import shown
-from sb3_hopper.common.config import ConfigError
+from sb3_hopper.common.checks import cut, shown
+from sb3_hopper.common.config import ConfigError, read_run_config
+from sb3_hopper.common.files import MAX_RECORD_BYTES, read_json
 from sb3_hopper.configs import ZooEntry
 from sb3_hopper.experiments.folder import (
     FINAL_EVALUATIONS,
@@ -78,14 +85,15 @@ UNCOMPARED = ("log_interval", "diagnostics_freq", "checkpoint_freq", "trusted")
 def record_differences(recorded: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
     """The fields in which a run's recorded spec differs from the one wanted (``UNCOMPARED`` and the device aside)."""
     differences = []
-    for key in sorted(set(recorded) | set(wanted)):
+    for key in sorted(set(recorded) | set(wanted), key=str):
         if key in UNCOMPARED:
             continue
         old, new = recorded.get(key), wanted.get(key)
-        if key == "options":
-            old, new = ({k: v for k, v in (value or {}).items() if k != "device"} for value in (old, new))
+        if key == "options":  # typed garbage (not a mapping) is compared as it is: another spec
+            old, new = ({k: v for k, v in value.items() if k != "device"} if isinstance(value, dict) else value
+                        for value in (old or {}, new or {}))  # fmt: skip
         if old != new:
-            differences.append(f"{key}: {old!r} -> {new!r}")
+            differences.append(f"{key}: {shown(old)} -> {shown(new)}")
     return differences
 
 
@@ -98,12 +106,11 @@ def entry_changes(folder: Path, spec: RunSpec) -> dict[str, tuple[Any, Any]]:
     :raises ConfigError: the run's ``config.yml`` is unreadable
     """
     path = folder / "config.yml"
-    if not path.is_file():
+    if not (path.exists() or path.is_symlink()):
         return {}
-    try:
-        recorded = yaml.safe_load(path.read_text())["hyperparams"]
-    except (yaml.YAMLError, TypeError, KeyError) as error:
-        raise ConfigError(f"config.yml is unreadable ({type(error).__name__})") from None
+    recorded = read_run_config(path, "config.yml").get("hyperparams")  # bounded, as a --config file (ConfigError)
+    if not isinstance(recorded, dict):
+        raise ConfigError(f"config.yml is unreadable (its hyperparams are {shown(recorded)}, not a mapping)")
     entry = load_spec_entry(spec)
     # Through YAML as config.yml was written, so that a value compares as the record holds it
     wanted = yaml.safe_load(yaml.safe_dump(dict(entry.raw) if entry is not None else {}, sort_keys=False))
@@ -128,9 +135,14 @@ def _count(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
 
+# The longest duration a record may claim (a year): a run's training or evaluation seconds of more are a forgery or an
+# edit, which result.json would carry on (its fps 0)
+MAX_SECONDS = 365 * 24 * 3600
+
+
 def _seconds(value: Any) -> bool:
-    """Whether ``value`` is a duration: a finite number >= 0, not a bool."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0
+    """Whether ``value`` is a duration: a finite number from 0 to ``MAX_SECONDS``, not a bool."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and 0 <= value <= MAX_SECONDS
 
 
 def _record_problem(manifest: dict[str, Any]) -> str | None:
@@ -142,7 +154,7 @@ def _record_problem(manifest: dict[str, Any]) -> str | None:
     if not isinstance(manifest.get("finished", False), bool):
         return f"finished={manifest.get('finished')!r} is no boolean"
     if not _seconds(manifest.get("train_seconds", 0.0)):
-        return f"train_seconds={manifest.get('train_seconds')!r} is no duration"
+        return f"train_seconds={manifest.get('train_seconds')!r} is no duration (0 to {MAX_SECONDS} seconds)"
     if not (isinstance(resumed, list) and all(isinstance(entry, dict) for entry in resumed)):
         return f"resumed={resumed!r} is no list of resumptions"
     if not (isinstance(evaluation, dict) and _seconds(evaluation.get("eval_seconds", 0.0))):
@@ -162,33 +174,66 @@ def trained_timesteps(checkpoint: Path) -> int:
         raise BrokenCheckpoint("model.zip is missing")
     try:
         with zipfile.ZipFile(path) as archive:
+            size = archive.getinfo("data").file_size
+            if size > MAX_RECORD_BYTES:  # SB3's data entry is a few kB: one of gigabytes would fill the memory
+                raise ValueError(f"its data entry has {size} bytes")
             data = json.loads(archive.read("data"))
     except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error) as error:
-        raise BrokenCheckpoint(f"model.zip is unreadable ({type(error).__name__}: {error})") from None
+        raise BrokenCheckpoint(f"model.zip is unreadable ({type(error).__name__}: {cut(str(error))})") from None
+    except RecursionError:  # JSON nested deeper than Python's stack
+        raise BrokenCheckpoint("model.zip is unreadable (its data entry is nested too deep: RecursionError)") from None
     steps = data.get("num_timesteps") if isinstance(data, dict) else None
     if not _count(steps):
         raise BrokenCheckpoint(f"model.zip records no count of timesteps ({steps!r})")
     return int(steps)  # type: ignore[arg-type]
 
 
-def _curve_problem(arrays: dict[str, np.ndarray], trained: int, eval_freq: int, eval_at_start: bool) -> str | None:
-    """What makes a checkpoint's ``evaluation.npz`` no curve of a run of ``trained`` timesteps, or None: each multiple
-    of ``eval_freq`` up to them had its evaluation (at its first step at or past it), none is later than them."""
-    if not {"timesteps", "results", "ep_lengths"} <= set(arrays):
+def _curve_problem(arrays: dict[str, np.ndarray], trained: int, eval_freq: int = 0, eval_at_start: bool = False) -> str | None:
+    """
+    What makes ``arrays`` (an ``evaluations.npz``, or a checkpoint's ``evaluation.npz``) no evaluation curve of a run
+    of ``trained`` timesteps, or None: its timesteps are counts (integers >= 0, finite), one an evaluation, in order,
+    none past ``trained``; its returns (and episode lengths, where it has them) are real finite numbers, a row of
+    them a timestep. With ``eval_freq`` (a checkpoint's), each multiple of it up to ``trained`` had its evaluation (at
+    its first step at or past it), and ``eval_at_start`` one at 0. Every reader of a curve (a table, a resumed run)
+    takes it only from here: ``int()`` of a NaN step or ``np.diff`` of strings never fails later.
+    """
+    if not {"timesteps", "results", *(["ep_lengths"] if eval_freq else [])} <= set(arrays):
         return "its arrays are not an evaluation curve's"
-    timesteps, results, lengths = arrays["timesteps"], arrays["results"], arrays["ep_lengths"]
-    if timesteps.ndim != 1 or (len(timesteps) and (results.ndim != 2 or lengths.ndim != 2)):
+    timesteps, results = np.asarray(arrays["timesteps"]), np.asarray(arrays["results"])
+    if eval_freq and len(timesteps) and (results.ndim != 2 or np.ndim(arrays["ep_lengths"]) != 2):
         return "its arrays are not an evaluation curve's"
-    if not (len(timesteps) == len(results) == len(lengths)) or np.any(np.diff(timesteps) <= 0):
+    lengths = np.asarray(arrays["ep_lengths"]) if "ep_lengths" in arrays else None
+    real = all(array.dtype.kind in "iuf" for array in (timesteps, results, *([lengths] if lengths is not None else [])))
+    if not real or timesteps.ndim != 1 or results.ndim not in (1, 2) or len(results) != len(timesteps):
+        return "it is not a curve (numeric timesteps and results, one row of returns a timestep)"
+    if lengths is not None and (lengths.shape != results.shape if results.ndim == 2 else len(lengths) != len(results)):
+        return "it is not a curve (its episode lengths are not one a return)"
+    if not len(timesteps) and not eval_freq:  # a checkpoint before its first evaluation has none
+        return "it is an empty curve"
+    if not (np.all(np.isfinite(timesteps)) and np.all(timesteps >= 0) and np.all(timesteps == np.floor(timesteps))):
+        return f"its timesteps {shown(timesteps.tolist())} are not counts of timesteps"
+    if np.any(np.diff(timesteps) <= 0):
         return "its evaluations are not one a timestep, in order"
+    if not np.all(np.isfinite(results)):
+        return "it holds non-finite returns"
+    if lengths is not None and not (np.all(np.isfinite(lengths)) and np.all(lengths == np.floor(lengths))):
+        return "its episode lengths are not counts of steps"
     last = int(timesteps[-1]) if len(timesteps) else None
-    due = trained // eval_freq * eval_freq  # the last multiple of eval_freq that the model trained to
     if last is not None and last > trained:
-        return f"its evaluations end at {last}, past model.zip's {trained} timesteps"
+        return f"its evaluations end at {last}, past {'model.zip' if eval_freq else 'the run'}'s {trained} timesteps"
+    if not eval_freq:
+        return None
+    due = trained // eval_freq * eval_freq  # the last multiple of eval_freq that the model trained to
     if due > 0 and (last is None or last < due):
         return f"its evaluations end at {last}, where model.zip's {trained} timesteps had one at {due}"
     if eval_at_start and (last is None or int(timesteps[0]) != 0):
         return "it has no evaluation at the start"
+    if {"probe_observations", "probe_actions"} & set(arrays):  # the best model's actions, checked after its load
+        probe = [np.asarray(arrays.get(name)) for name in ("probe_observations", "probe_actions")]
+        if not all(array.dtype.kind in "iuf" and array.ndim >= 1 and np.all(np.isfinite(array)) for array in probe) or (
+            len(probe[0]) != len(probe[1])
+        ):
+            return "its probe of the best model is not a probe's (finite observations and actions, one an observation)"
     return None
 
 
@@ -302,10 +347,9 @@ def resumable(folder: Path, spec: RunSpec) -> tuple[Path, dict[str, Any]] | None
         return None
     manifest = checkpoint.read(found)
     if manifest is None:
-        return found, broken_record("checkpoint.json is missing, unreadable or not a checkpoint's")
-    recorded = manifest.get("spec")
-    recorded = recorded if isinstance(recorded, dict) else {}  # typed garbage: no spec, of no run
-    if record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec):
+        what = "checkpoint.json is missing, unreadable or not a checkpoint's"
+        return found, broken_record(what if found.is_dir() else f"{found.name} is a file, not a checkpoint's folder")
+    if stopped_differences(folder, spec):
         return None
     entry = load_spec_entry(spec)
     budget = spec.timesteps or (entry.n_timesteps if entry is not None else None)
@@ -314,6 +358,20 @@ def resumable(folder: Path, spec: RunSpec) -> tuple[Path, dict[str, Any]] | None
         return found, inspect_checkpoint(found, manifest, budget, spec.eval_freq, spec.eval_at_start, off_policy)
     except BrokenCheckpoint as problem:
         return found, broken_record(str(problem))
+
+
+def stopped_differences(folder: Path, spec: RunSpec) -> list[str]:
+    """How the run stopped in ``folder`` differs from the run of ``spec``, as sentences: the fields of its last
+    checkpoint's recorded spec (:func:`record_differences`; typed garbage there is of no run's spec), then the keys of
+    its ``config.yml`` (:func:`entry_differences`). Empty where it is this spec's run, or where its checkpoint is no
+    checkpoint (unreadable: broken, to be set aside by the run, not another run's)."""
+    found = checkpoint.find(folder)
+    manifest = checkpoint.read(found) if found is not None else None
+    if manifest is None:
+        return []
+    recorded = manifest.get("spec")
+    recorded = recorded if isinstance(recorded, dict) else {}  # typed garbage: no spec, of no run
+    return record_differences(recorded, spec_record(spec)) or entry_differences(folder, spec)
 
 
 def steps_left(out: Path, row: str, seed: int, protocol: Protocol) -> int:
@@ -365,13 +423,66 @@ OPTIONAL_KEYS: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
 )
 
 
+def _name(value: Any) -> bool:
+    return isinstance(value, str)
+
+
+def _counts_from(low: int, none: bool = False) -> Callable[[Any], bool]:
+    """A check of an integer >= ``low`` (or None, with ``none``)."""
+    return lambda value: (none and value is None) or (_integer(value) and value >= low)
+
+
+def _run_options(value: Any) -> bool:
+    """Whether ``value`` is a run's options as spec_record writes them (RunOptions' fields)."""
+    if not (isinstance(value, dict) and all(isinstance(key, str) for key in value)):
+        return False
+    named = all(isinstance(value.get(key, ""), str) for key in ("vec_env", "engine", "device"))
+    return named and _counts_from(1, none=True)(value.get("num_threads"))
+
+
+# The types of a run's spec as spec_record writes them (RunSpec's fields as JSON): a field of another type is typed
+# garbage, which no compare should meet (a string's .items()); a field the record lacks is compared as missing
+_SPEC_TYPES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "algo": (_name, "a string"),
+    "env_id": (_name, "a string"),
+    "config": (lambda value: value is None or _name(value), "a string or null"),
+    "seed": (_counts_from(0), "an integer >= 0"),
+    "timesteps": (_counts_from(1, none=True), "an integer >= 1 or null"),
+    "overrides": (lambda value: isinstance(value, dict), "a mapping"),
+    "options": (_run_options, "a mapping of run options"),
+    "eval_freq": (_counts_from(0), "an integer >= 0"),
+    "eval_episodes": (_counts_from(1), "an integer >= 1"),
+    "eval_at_start": (lambda value: isinstance(value, bool), "a boolean"),
+    "final_episodes": (_counts_from(1), "an integer >= 1"),
+    "eval_envs": (_counts_from(1), "an integer >= 1"),
+    "log_interval": (_counts_from(1, none=True), "an integer >= 1 or null"),
+    "diagnostics_freq": (_counts_from(0), "an integer >= 0"),
+    "checkpoint_freq": (_counts_from(0), "an integer >= 0"),
+    "trusted": (lambda value: isinstance(value, list) and all(_name(name) for name in value), "a list of names"),
+}
+
+
+def spec_problem(spec: dict[str, Any]) -> str | None:
+    """What in a run's recorded spec (``result.json``'s, a checkpoint's) is not of the type its writer gives it, or
+    None: such a run was made under no spec this sb3-hopper writes."""
+    for key, (right, expected) in _SPEC_TYPES.items():
+        if key in spec and not right(spec[key]):
+            return f"its spec's {key} is {shown(spec[key])}: expected {expected}"
+    return None
+
+
 def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
-    """A finished run's result, or None and what is wrong with the folder (a file unreadable, a value of the wrong type,
-    no curve), naming the file."""
+    """
+    A finished run's result, or None and what is wrong with the folder, naming the file: a file unreadable (nested too
+    deep, not a regular file too), a value of the wrong type (its spec's too: :func:`spec_problem`), no curve of the
+    run (:func:`_curve_problem`), an AUC that is not its curve's. What the table shows of the curve (``final``,
+    ``kept``, ``best_eval_at``) is computed from it, and so is the AUC, which ``result.json`` must give to float
+    rounding (it is written from the same curve: a forged one is no run's).
+    """
     try:
-        result = json.loads((folder / "result.json").read_text())
+        result = read_json(folder / "result.json")
     except (OSError, ValueError) as error:
-        return None, f"result.json is unreadable ({type(error).__name__}: {error})"
+        return None, f"result.json is unreadable ({type(error).__name__}: {cut(str(error))})"
     if not isinstance(result, dict):
         return None, f"result.json is {type(result).__name__}, not a mapping"
     missing = [key for key, _, _ in REQUIRED_KEYS if key not in result]
@@ -380,19 +491,28 @@ def load_result(folder: Path) -> tuple[dict[str, Any] | None, str | None]:
     for key, right, expected in (*REQUIRED_KEYS, *OPTIONAL_KEYS):
         if key in result and not right(result[key]):
             return None, f"result.json's {key} is {shown(result[key])}: expected {expected}"
+    problem = spec_problem(result.get("spec") or {})
+    if problem is not None:
+        return None, f"result.json: {problem} (made under no spec of this sb3-hopper's)"
     try:
-        with np.load(folder / "evaluations.npz") as data:
-            timesteps, results = np.asarray(data["timesteps"]), np.asarray(data["results"])
-    except (OSError, ValueError, KeyError, EOFError) as error:
+        with np.load(folder / "evaluations.npz", allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files if name in ("timesteps", "results", "ep_lengths")}
+    except UNREADABLE as error:
         return None, f"evaluations.npz is unreadable ({type(error).__name__})"
-    numeric = all(np.issubdtype(array.dtype, np.number) for array in (timesteps, results))
-    if not numeric or timesteps.ndim != 1 or results.ndim < 1 or len(timesteps) != len(results):
-        return None, "evaluations.npz is not a curve (numeric timesteps and results, one row of returns a timestep)"
-    if not len(timesteps) or not results.size:
-        return None, "evaluations.npz is an empty curve"
+    problem = _curve_problem(arrays, result["timesteps"])
+    if problem is None and not arrays["results"].size:
+        problem = "it is an empty curve"
+    if problem is not None:
+        return None, f"evaluations.npz: {problem}"
+    timesteps, results = arrays["timesteps"], arrays["results"]
     means = results.reshape(len(results), -1).mean(axis=1)
-    if not np.all(np.isfinite(means)):
-        return None, "evaluations.npz holds non-finite returns"
+    # As AUCEvalCallback computes it, from the curve it wrote (curve_auc of the mean returns)
+    with np.errstate(all="ignore"):
+        auc = curve_auc(timesteps, means)
+    for key, value in zip(("auc", "auc_normalized"), auc, strict=True):
+        if not (math.isfinite(value) and math.isclose(result[key], value, rel_tol=1e-9, abs_tol=1e-9)):
+            mine = f"its curve gives {value:.6g}"
+            return None, f"result.json's {key} {shown(result[key])} does not match its evaluations.npz ({mine})"
     result["best_eval_at"] = int(timesteps[int(np.argmax(means))])  # the first best, as EvalCallback saves it
     result["final"] = float(np.mean(means[-FINAL_EVALUATIONS:]))
     result["kept"] = bool(result["final"] >= KEPT * result["performance"])
@@ -406,12 +526,12 @@ def read_record(out: Path) -> dict[str, Any] | None:
     :raises FolderError: it is unreadable, or not the record of a results folder (it names the file and the field)
     """
     path = out / "protocol.json"
-    if not path.is_file():
+    if not (path.exists() or path.is_symlink()):
         return None
     try:
-        record = json.loads(path.read_text())
+        record = read_json(path)  # bounded: a FIFO, a folder or a nesting too deep is said so
     except (OSError, ValueError) as error:
-        raise FolderError(f"{path} is unreadable ({type(error).__name__}: {error})") from None
+        raise FolderError(f"{path} is unreadable ({type(error).__name__}: {cut(str(error))})") from None
     if not isinstance(record, dict) or record.get("format", FOLDER_FORMAT) != FOLDER_FORMAT:
         raise FolderError(f"{path} is not the record of an sb3-hopper results folder (the protocol.json reproduce writes)")
     # Before its other fields: a record of a newer sb3-hopper may hold fields this one reads otherwise, or none
@@ -505,6 +625,7 @@ def check_ours(out: Path) -> dict[str, Any] | None:
         raise FolderError(f"--out {out} is a file: give a folder (new, empty, or a results folder of reproduce)")
     record = read_record(out)
     check_links(out)
+    check_folders(out)
     if record is not None or not out.exists():
         return record
     there = sorted(path.name for path in out.iterdir() if not LOCK_FILE.fullmatch(path.name))
@@ -515,6 +636,62 @@ def check_ours(out: Path) -> dict[str, Any] | None:
             f"{shown}: nothing there is overwritten; give a new or empty folder"
         )
     return None
+
+
+def _no_folder(path: Path) -> bool:
+    """Whether ``path`` is something other than a folder (a file, a FIFO; a link is :func:`check_links`' to refuse)."""
+    return not path.is_symlink() and path.exists() and not path.is_dir()
+
+
+def check_folders(out: Path, rows: Sequence[str] = ()) -> None:
+    """
+    Refuse a results folder where a folder that ``reproduce`` writes into is something else (a user's file of that
+    name): ``runs/``, ``superseded/``, a temporary run folder ``runs/ROW/.seedS.tmp`` and, of ``rows`` (those a call
+    trains), ``runs/ROW``. Nothing there is removed or written: the message names the path and what to do.
+
+    :raises FolderError: naming the first such path
+    """
+    runs = out / "runs"
+    found: list[tuple[Path, str]] = [
+        (runs, "the folder of the results folder's runs"),
+        (out / "superseded", "the folder that runs are moved aside into"),
+        *((runs / row, f"the folder of the runs of {row}") for row in rows),
+    ]
+    if runs.is_dir() and not runs.is_symlink():
+        for row in sorted(runs.iterdir()):
+            if row.is_dir() and not row.is_symlink():
+                found += [(path, "the folder a run is written into, renamed seedS once whole")
+                          for path in sorted(row.iterdir()) if WORK_FOLDER.fullmatch(path.name)]  # fmt: skip
+    for path, what in found:
+        if _no_folder(path):
+            raise FolderError(
+                f"{path} is a file where reproduce needs a folder ({what}): nothing there is read or removed; move it "
+                "away, then run the same command again"
+            )
+
+
+def check_planned(out: Path, planned: Sequence[tuple[str, int]]) -> None:
+    """
+    Refuse a call that would train a run that a folder of ``out`` already records under another name (``seed1``
+    renamed ``seed7``): trained, the two would record one run, and the table that follows would count neither.
+    ``planned`` are the (row as results record it, seed) of the runs the call trains.
+
+    :raises FolderError: naming the folder, the run and where the call would train it (before anything is trained)
+    """
+    wanted = set(planned)
+    for folder in sorted((out / "runs").glob("*/seed*")) if (out / "runs").is_dir() else []:
+        if not (RUN_FOLDER.fullmatch(folder.name) and folder.is_dir()):
+            continue
+        result, _ = load_result(folder)
+        if result is None or (result["row"], result["seed"]) not in wanted:
+            continue
+        target = out / "runs" / result["row"] / f"seed{result['seed']}"
+        if folder != target:
+            raise FolderError(
+                f"{folder.relative_to(out)} records the run {result['row']} seed {result['seed']}, which this call "
+                f"would train into {target.relative_to(out)}: move it back there (it is reused where it is whole and "
+                "of this protocol) or out of runs/, then run the same command again"
+            )
 
 
 def check_rebuildable(out: Path) -> None:
@@ -598,14 +775,16 @@ def _entry_of(folder: Path, run: dict[str, Any]) -> tuple[Any, str | None]:
     """The entry keys a run's ``config.yml`` records (its budget aside; None without the file, for a run of before it),
     or why it is unreadable or missing."""
     path = folder / "config.yml"
-    if not path.is_file():
+    if not (path.exists() or path.is_symlink()):
         return None, (MISSING_CONFIG if run.get("spec") else None)
     try:
-        hyperparams = yaml.safe_load(path.read_text())["hyperparams"]
+        hyperparams = read_run_config(path, "config.yml")["hyperparams"]  # bounded, as a --config file
         if not (isinstance(hyperparams, dict) and all(isinstance(key, str) for key in hyperparams)):
             raise TypeError
         return normal_form({key: value for key, value in hyperparams.items() if key != "n_timesteps"}), None
-    except (OSError, yaml.YAMLError, TypeError, KeyError, ValueError) as error:
+    except ConfigError as error:
+        return None, str(error)
+    except (TypeError, KeyError, ValueError) as error:
         return None, f"config.yml is not a run's record ({type(error).__name__})"
 
 
@@ -671,6 +850,9 @@ def scan(out: Path, warn: Callable[[str], None] = to_stderr) -> FolderRuns:
     :raises FileNotFoundError: ``out`` has no ``runs`` folder
     :raises FolderError: the record is unreadable, or two run folders record one identity (it names both)
     """
+    if _no_folder(out / "runs"):
+        raise FolderError(f"{out / 'runs'} is a file, where a results folder keeps its runs: give a results folder of "
+                          "reproduce, or move the file away")  # fmt: skip
     if not (out / "runs").is_dir():
         raise FileNotFoundError(f"{out} holds no runs (no {out / 'runs'} folder): give a results folder of reproduce")
     record = read_record(out)

@@ -15,7 +15,6 @@ import contextlib
 import ctypes
 import errno
 import fcntl
-import json
 import multiprocessing
 import os
 import shutil
@@ -35,10 +34,12 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_hopper.callbacks import checkpoint
-from sb3_hopper.common.files import own_files
-from sb3_hopper.experiments.folder import FolderError, work_dir, write_record
+from sb3_hopper.common.files import own_files, read_json
+from sb3_hopper.experiments.folder import FolderError, to_stderr, work_dir, write_record
 from sb3_hopper.experiments.judge import (
+    check_folders,
     check_ours,
+    check_planned,
     check_protocol_change,
     differences,
     made_under_another,
@@ -47,6 +48,7 @@ from sb3_hopper.experiments.judge import (
     resumable,
     scan,
     steps_left,
+    stopped_differences,
     whole_work,
 )
 from sb3_hopper.experiments.protocol import Protocol, check_protocol, counted, result_row, run_dir, run_spec
@@ -96,12 +98,13 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
     :func:`~sb3_hopper.run.run`). A whole run of this spec and entry there (its process stopped between its
     ``result.json`` and the rename, :func:`~sb3_hopper.experiments.judge.whole_work`) is renamed, not trained again.
     Else the run starts anew: a folder of another protocol or entry (``--redo``, an edit) that holds a checkpoint or a
-    whole run moves to ``OUT/superseded/``, as a finished run of before does, so what was trained is not deleted; one
-    with neither (a failed try, a stop before the first checkpoint) is removed.
+    whole run moves to ``OUT/superseded/``, as a finished run of before does, with a warning line saying how it differs,
+    so what was trained is not deleted; one with neither (a failed try, a stop before the first checkpoint) is removed.
+    A file in the place of the temporary folder is a FolderError naming it (nothing is removed).
     """
     final = run_dir(out, result_row(row, protocol), seed)
     if (final / "result.json").is_file():
-        return json.loads((final / "result.json").read_text())
+        return read_json(final / "result.json")
     one_thread()
     work = work_dir(out, row, seed, protocol)
     spec = run_spec(row, seed, protocol)
@@ -111,9 +114,13 @@ def train_run(row: str, seed: int, protocol: Protocol, out: Path, progress_bar: 
         shutil.rmtree(final, ignore_errors=True)
         os.replace(work, final)
         return whole
+    check_folders(out, [result_row(row, protocol)])  # a file in the place of work: a sentence, nothing removed
     if work.exists() and resumable(work, spec) is None:
         if checkpoint.find(work) is not None or (work / "result.json").is_file():  # of another spec or entry: kept
-            set_aside(out, work)
+            why = "; ".join(stopped_differences(work, spec)) or "a whole run of another spec or entry"
+            target = set_aside(out, work)
+            to_stderr(f"warning: {work} holds a stopped run of another spec or entry ({why}): it is moved to {target} "
+                      "and the run starts from the start")  # fmt: skip
         else:  # no checkpoint (none yet, or checkpoint_freq=0): nothing to resume, as a failed try leaves it
             shutil.rmtree(work, ignore_errors=True)
     if work.is_dir():  # resumed: its files (a cp -rs or cp -al copy's, linked to another folder's) are made its own
@@ -229,6 +236,11 @@ def survey(
                 reused.append(result)
                 if unchecked:
                     unrecorded[row] = unrecorded.get(row, 0) + 1
+    try:  # a run of this call's that a folder of another name records: refused before it is trained twice
+        check_folders(out, [result_row(row, protocol) for row in protocol.rows])
+        check_planned(out, [(result_row(row, protocol), seed) for row, seed in todo])
+    except FolderError as error:
+        raise ReproduceError(str(error)) from None
     if mismatched:
         shown = "; ".join(mismatched[:3]) + (f"; and {len(mismatched) - 3} more" if len(mismatched) > 3 else "")
         raise ReproduceError(
