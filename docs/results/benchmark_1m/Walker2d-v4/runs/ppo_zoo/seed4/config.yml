@@ -1,0 +1,45 @@
+algo: ppo_zoo
+env: Walker2d-v4
+seed: 4
+n_timesteps: 1000000
+config: null
+vec_env: dummy
+sac_backend: sb3
+hyperparams:
+  normalize: true
+  n_envs: 1
+  policy: MlpPolicy
+  n_timesteps: 1000000
+  batch_size: 32
+  n_steps: 512
+  gamma: 0.99
+  learning_rate: 5.05041e-05
+  ent_coef: 0.000585045
+  clip_range: 0.1
+  n_epochs: 20
+  gae_lambda: 0.95
+  max_grad_norm: 1
+  vf_coef: 0.871923
+resolved:
+  learning_rate: 5.05041e-05
+  n_steps: 512
+  batch_size: 32
+  n_epochs: 20
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: FloatSchedule(ConstantSchedule(val=0.1))
+  clip_range_vf: null
+  normalize_advantage: true
+  ent_coef: 0.000585045
+  vf_coef: 0.871923
+  max_grad_norm: 1
+  use_sde: false
+  sde_sample_freq: -1
+  rollout_buffer_class: <class 'stable_baselines3.common.buffers.RolloutBuffer'>
+  rollout_buffer_kwargs: {}
+  target_kl: null
+  tensorboard_log: null
+  policy_kwargs: {}
+  verbose: 0
+  seed: 4
+  device: device(type='cpu')
