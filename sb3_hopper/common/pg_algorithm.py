@@ -810,8 +810,10 @@ class PolicyGradientAlgorithm(OnPolicyAlgorithm):
         """
         After an update, the copies that follow the trained weights: ``ema_decay``'s moving average of the policy's
         weights and ``tau``'s target critic, each one step closer (Polyak: ``copy += (1 - decay) (weights - copy)``,
-        ``target += tau (critic - target)``).
+        ``target += tau (critic - target)``). Without either, nothing: it runs after every online update.
         """
+        if self.ema_policy is None and self.target_policy is None:
+            return
         with th.no_grad():
             if self.ema_policy is not None and self.ema_decay is not None:
                 averaged: list[th.Tensor] = list(self.ema_policy.parameters())
