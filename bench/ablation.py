@@ -246,6 +246,28 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
             "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
             "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
             "tau": 0.005},
+        # fix10's std stays wide over most states (mean 0.5-0.9 all run long; fix11's ceiling at 1 did not narrow it),
+        # so the deterministic policy evaluated is far from the sampled one trained. On the other tasks a smaller
+        # initial std was the change the GAE entry's screens adopted (zoo_configs/gae_reinforce_tuned.yml): fix10
+        # starting at exp(-1) = 0.37, and with SB3's state-independent std (one log-std vector, no state's outlier),
+        # from 1 and from exp(-1)
+        "fix10, initial std exp(-1) = 0.37": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True, log_std_init=-1.0)", "learning_rate": "lin_3e-4",
+            "critic_learning_rate": "lin_1e-3"},
+        "fix10, state-independent std": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True, state_dependent_std=False)", "learning_rate": "lin_3e-4",
+            "critic_learning_rate": "lin_1e-3"},
+        "fix10, state-independent std, initial std exp(-1) = 0.37": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True, state_dependent_std=False, log_std_init=-1.0)",
+            "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3"},
+        # fix10's deterministic policy swings by 1000-2000 between evaluations while the KL of an update is ~1e-5:
+        # 62,500 updates add up. The actor's steps a third as large (lin_1e-4), the critic's kept
+        "fix10, actor learning rate lin_1e-4": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_1e-4", "critic_learning_rate": "lin_1e-3"},
     },
 }  # fmt: skip
 
