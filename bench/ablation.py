@@ -322,6 +322,16 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
         # weights (0.99 an update: about the last 100 updates, 25,600 steps); the raw final is the task's entry's
         # run of the same seed, whose training this leaves unchanged (tests/test_update_options.py)
         "moving average of the weights acts (ema_decay 0.99)": {"ema_decay": 0.99},
+        # The anchor it is measured against, rl_zoo3's PPO for Walker2d-v4 (zoo_configs/ppo_zoo.yml), acts and
+        # judges with 256 x 256 ReLU networks, where the entry has SB3's default 64 x 64 tanh: the capacity, alone,
+        # the rest of the entry kept (its initial std exp(-1), squashed mean)
+        "256 x 256 ReLU networks (rl_zoo3 PPO's for Walker2d)": {
+            "policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True, net_arch=dict(pi=[256, 256], vf=[256, 256]), "
+            "activation_fn=nn.ReLU)"},
+        # A larger critic only (256 x 256, tanh as the actor's): a value function that fits the returns closer, the
+        # actor SB3's default 64 x 64
+        "256 x 256 critic, 64 x 64 actor": {
+            "policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True, net_arch=dict(pi=[64, 64], vf=[256, 256]))"},
     },
     # Issue 47 (SAC at the front at 100k steps): on SBX (--sac-backend sbx), Walker2d-v4 and Ant-v4 first, 2 seeds a
     # variant; the task's entry is Hopper's on every task (zoo_configs/sac_tuned.yml)
