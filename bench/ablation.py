@@ -184,6 +184,15 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # follow noise. The squashed mean with the TD errors as they are (an update as small as its errors)
         "action mean squashed into the bounds, advantages not standardised": {
             "policy_kwargs": "dict(squash_mean=True)", "normalize_advantage": False},
+        # Issue 44: the online entry's best candidate (its fix10) hops on every seed with the rewards unscaled (a TD
+        # target that does not move with VecNormalize's running std of the return), the squashed mean and both rates
+        # decayed to 0; its 4 critic steps an update are already 10 here. That recipe on the offline entry, without and
+        # with the decay
+        "rewards not scaled: VecNormalize on observations only, action mean squashed": {
+            "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)"},
+        "rewards not scaled, action mean squashed, learning rates decayed linearly to 0": {
+            "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)",
+            **_LR_DECAY},
     },
     "one_step_ac_online_tuned": {
         "learning rates decayed linearly to 0 (lin_3e-4, lin_1e-3)": {
