@@ -64,6 +64,19 @@ def test_bad_policy_kwargs():
         Reinforce("MlpPolicy", TargetEnv(), policy_kwargs=dict(use_sde=True))
 
 
+@pytest.mark.parametrize("net_arch", [[-5], [0], [64, 0], dict(pi=[64], vf=[0]), dict(pi=[64], qf=[64]), "64", [64.0]])
+def test_bad_net_arch_is_refused(net_arch):
+    # A width of 0 builds (torch warns) and leaves a network whose output is its bias; -5 fails inside torch
+    with pytest.raises(ValueError, match=r"net_arch=.* is invalid: expected None, a list of layer widths"):
+        GAEReinforce("MlpPolicy", TargetEnv(), policy_kwargs=dict(net_arch=net_arch))
+
+
+def test_net_arch_forms_are_accepted():
+    for net_arch in (None, [], [8], dict(pi=[8, 8], vf=[4]), dict(vf=[4])):
+        model = GAEReinforce("MlpPolicy", TargetEnv(), policy_kwargs=dict(net_arch=net_arch))
+        assert model.policy.net_arch == (net_arch if net_arch is not None else dict(pi=[64, 64], vf=[64, 64]))
+
+
 def test_valid_edges_are_accepted():
     GAEReinforce("MlpPolicy", TargetEnv(), gamma=1.0, gae_lambda=0.0, n_steps=1)
     Reinforce("MlpPolicy", TargetEnv(), n_episodes=np.int64(2))

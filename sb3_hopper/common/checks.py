@@ -117,6 +117,25 @@ def check_range(name: str, value: float, low: float, high: float, low_open: bool
         raise ValueError(f"{name}={shown(value)} is out of range: accepted values are in {interval}")
 
 
+def check_net_arch(value: Any) -> None:
+    """
+    A network's hidden layers as SB3 writes them: ``None``, a list of widths, or a dict of lists for ``pi``
+    and ``vf``; each width an integer >= 1 (a width of 0 leaves a network whose output is its bias).
+    """
+    if value is None:
+        return
+    parts = list(value.values()) if isinstance(value, dict) and set(value) <= {"pi", "vf"} else [value]
+    if not all(
+        isinstance(part, (list, tuple))
+        and all(isinstance(width, (int, np.integer)) and not isinstance(width, bool) and width >= 1 for width in part)
+        for part in parts
+    ):
+        raise ValueError(
+            f"net_arch={shown(value)} is invalid: expected None, a list of layer widths (integers >= 1) or a dict "
+            "with such lists for 'pi' and 'vf'"
+        )
+
+
 def check_count(name: str, value: int | None) -> None:
     """An integer >= 1 (or None)."""
     if value is not None and not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1):

@@ -12,6 +12,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from stable_baselines3.common.utils import obs_as_tensor
 from torch import nn
 
+from sb3_hopper.common.checks import check_net_arch
 from sb3_hopper.common.numpy_actor import NumpyGaussianActor, overridden
 
 # The policy's methods that define the rollout's actions: the NumPy actor stands in for them only where none is overridden
@@ -101,6 +102,7 @@ class PGActorCriticPolicy(ActorCriticPolicy):
             optimizer_kwargs = {"eps": 1e-5}
             if _FUSED_ADAM_ON_CPU:
                 optimizer_kwargs["fused"] = True
+        check_net_arch(net_arch)
         if use_sde:
             raise ValueError("use_sde=True is not supported by PGActorCriticPolicy: accepted value is False")
         low, high = (float(bound) for bound in log_std_bounds)
