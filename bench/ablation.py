@@ -277,6 +277,13 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "fix10, actor learning rate lin_1e-4": {
             "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
             "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_1e-4", "critic_learning_rate": "lin_1e-3"},
+        # 64 envs alone (fix4) did not stop the entry's fall, but fix10 now finds a gait and loses it in swings of
+        # the deterministic policy: 4x the one-step TD errors an update (64 envs, still one step each), a quarter of
+        # the updates, each following a less noisy gradient
+        "fix10, 64 envs (4x the transitions an update)": {
+            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
+            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
+            "n_envs": 64},
     },
 }  # fmt: skip
 
