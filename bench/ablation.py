@@ -127,6 +127,12 @@ def variants(tuned: str) -> dict[str, Variant]:
 _LR_DECAY = {"learning_rate": "lin_1e-3", "critic_learning_rate": "lin_1e-3"}
 # The GAE entry's best of the first 1M screen: 8 envs x 32 steps and the squashed mean
 _GAE_BEST = {"n_steps": 32, "policy_kwargs": "dict(log_std_init=-0.5, squash_mean=True)"}
+# The online actor-critic's fix10 (4 critic steps, rewards not scaled, squashed mean, both rates decayed to 0): the base
+# of its later candidates
+_ONLINE_FIX10 = {
+    "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)",
+    "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
+}  # fmt: skip
 STABILITY: dict[str, dict[str, dict[str, Any]]] = {
     "gae_reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
@@ -226,64 +232,39 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
             "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4"},
         # fix9 has the screen's best final (1136 ± 384) but keeps no seed: its seeds 0 and 1 still climb at 1M while
         # seed 2 falls from 1020 at 600k to 578. The critic's rate decayed too, so that its targets move less late
-        "4 critic steps, rewards not scaled, squashed mean, both learning rates decayed to 0": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3"},
+        "4 critic steps, rewards not scaled, squashed mean, both learning rates decayed to 0": _ONLINE_FIX10,
         # fix10 hops on every seed and keeps 1 of 5: its std stays wide (mean 0.5-0.9, 5-7 on some states late), so
         # that the deterministic policy evaluated is far from the sampled one trained. fix10 with the std's ceiling
         # at exp(0) = 1 (fix3's bounds)
         "fix10 and std ceiling 1: log-std bounds (-5, 0)": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True, log_std_bounds=(-5.0, 0.0))", "learning_rate": "lin_3e-4",
-            "critic_learning_rate": "lin_1e-3"},
+            **_ONLINE_FIX10, "policy_kwargs": "dict(squash_mean=True, log_std_bounds=(-5.0, 0.0))"},
         # fix10's evaluations swing between hops and falls from one to the next (seed 0: best 2840 ± 251 over seeds,
         # final 1638): what is deployed, not the updates. The evaluations and the saved model act with a moving
         # average of the weights, over about the last 1,000 updates (16,000 steps) or 10,000 (160,000 steps); the raw
         # final is fix10's run of the same seed, whose training this leaves unchanged (tests/test_update_options.py)
-        "fix10, a moving average of the weights acts (ema_decay 0.999)": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
-            "ema_decay": 0.999},
-        "fix10, a moving average of the weights acts (ema_decay 0.9999)": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
-            "ema_decay": 0.9999},
+        "fix10, a moving average of the weights acts (ema_decay 0.999)": {**_ONLINE_FIX10, "ema_decay": 0.999},
+        "fix10, a moving average of the weights acts (ema_decay 0.9999)": {**_ONLINE_FIX10, "ema_decay": 0.9999},
         # The critic's one-step target r + gamma V(s') moves with every update of the critic it trains (4 steps an
         # update, 62,500 updates in 1M steps): V(s') from a Polyak-averaged copy instead (DDPG's and SAC's target
         # network, tau 0.005: about the last 200 updates), the baseline V(s) still the critic's
-        "fix10, a target critic bootstraps the TD target (tau 0.005)": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
-            "tau": 0.005},
+        "fix10, a target critic bootstraps the TD target (tau 0.005)": {**_ONLINE_FIX10, "tau": 0.005},
         # fix10's std stays wide over most states (mean 0.5-0.9 all run long; fix11's ceiling at 1 did not narrow it),
         # so the deterministic policy evaluated is far from the sampled one trained. On the other tasks a smaller
         # initial std was the change the GAE entry's screens adopted (zoo_configs/gae_reinforce_tuned.yml): fix10
         # starting at exp(-1) = 0.37, and with SB3's state-independent std (one log-std vector, no state's outlier),
         # from 1 and from exp(-1)
-        "fix10, initial std exp(-1) = 0.37": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True, log_std_init=-1.0)", "learning_rate": "lin_3e-4",
-            "critic_learning_rate": "lin_1e-3"},
+        "fix10, initial std exp(-1) = 0.37": {**_ONLINE_FIX10, "policy_kwargs": "dict(squash_mean=True, log_std_init=-1.0)"},
         "fix10, state-independent std": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True, state_dependent_std=False)", "learning_rate": "lin_3e-4",
-            "critic_learning_rate": "lin_1e-3"},
+            **_ONLINE_FIX10, "policy_kwargs": "dict(squash_mean=True, state_dependent_std=False)"},
         "fix10, state-independent std, initial std exp(-1) = 0.37": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True, state_dependent_std=False, log_std_init=-1.0)",
-            "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3"},
+            **_ONLINE_FIX10, "policy_kwargs": "dict(squash_mean=True, state_dependent_std=False, log_std_init=-1.0)"},
         # fix10's deterministic policy swings by 1000-2000 between evaluations while the KL of an update is ~1e-5:
         # 62,500 updates add up. The actor's steps a third as large (lin_1e-4), the critic's kept
-        "fix10, actor learning rate lin_1e-4": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_1e-4", "critic_learning_rate": "lin_1e-3"},
+        "fix10, actor learning rate lin_1e-4": {**_ONLINE_FIX10, "learning_rate": "lin_1e-4"},
         # 64 envs alone (fix4) did not stop the entry's fall, but fix10 now finds a gait and loses it in swings of
         # the deterministic policy: 4x the one-step TD errors an update (64 envs, still one step each), a quarter of
         # the updates, each following a less noisy gradient
-        "fix10, 64 envs (4x the transitions an update)": {
-            "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)",
-            "policy_kwargs": "dict(squash_mean=True)", "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
-            "n_envs": 64},
+        "fix10, 64 envs (4x the transitions an update)": {**_ONLINE_FIX10, "n_envs": 64},
     },
 }  # fmt: skip
 
