@@ -329,8 +329,8 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
         # actor SB3's default 64 x 64
         "256 x 256 critic, 64 x 64 actor": {
             "policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True, net_arch=dict(pi=[64, 64], vf=[256, 256]))"},
-        # fix1 keeps every seed (5/5) on curves that climb and do not fall back, but two seeds start late (seed 2 passes
-        # 2000 at 700k steps, seed 4 sits near 1500 from 600k): twice the transitions an update give a gradient of
+        # fix1 keeps every seed (5/5) on curves that climb and do not fall back, but two seeds start late (seed 2 reads 891
+        # at 600k steps and 2639 at 700k, seed 4 sits near 1500 from 600k): twice the transitions an update give a gradient of
         # half the variance, so a step twice as large (the actor's and the critic's rates lin_2e-3)
         "16 envs x 32 steps, learning rates lin_2e-3": {
             "n_envs": 16, "learning_rate": "lin_2e-3", "critic_learning_rate": "lin_2e-3"},
