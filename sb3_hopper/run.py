@@ -52,7 +52,7 @@ from sb3_hopper.callbacks.checkpoint import RunCheckpoint
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.callbacks.train_log import TRAIN_LOG_FREQ, TrainLogCallback
 from sb3_hopper.common.config import ZOO_KEYS, ConfigError, constructor_parameters
-from sb3_hopper.common.files import read_json, write_atomically
+from sb3_hopper.common.files import broken_name, read_json, write_atomically
 from sb3_hopper.common.vec_env import make_vec_env
 from sb3_hopper.configs import RunOptions, ZooEntry, load_entry
 from sb3_hopper.registry import Algo
@@ -288,7 +288,7 @@ def _interruption(path: Path) -> dict[str, Any] | None:
     else:
         reason = "" if isinstance(record, dict) else f"{type(record).__name__}, not a record"
     if reason:
-        kept = f"; it is kept as {_kept_name(path)}" if path.is_dir() and not path.is_symlink() else ""
+        kept = f"; it is kept as {broken_name(path)}" if path.is_dir() and not path.is_symlink() else ""
         warnings.warn(
             f"{path} is unreadable ({reason}): the resumption records no interruption{kept}",
             checkpoint.CheckpointWarning,
@@ -298,19 +298,11 @@ def _interruption(path: Path) -> dict[str, Any] | None:
     return record
 
 
-def _kept_name(path: Path) -> Path:
-    """Where a folder in the place of ``interrupted.json`` is kept: ``interrupted.json.broken-N``, the first N free."""
-    index = 1
-    while path.with_name(f"{path.name}.broken-{index}").exists():
-        index += 1
-    return path.with_name(f"{path.name}.broken-{index}")
-
-
 def _clear_interruption(path: Path) -> None:
     """``interrupted.json`` out of the way of the resumed run, once its resumption is recorded: removed, or a folder in
-    its place (someone's) kept under :func:`_kept_name`."""
+    its place (someone's) kept under :func:`~sb3_hopper.common.files.broken_name`."""
     if path.is_dir() and not path.is_symlink():
-        os.rename(path, _kept_name(path))
+        os.rename(path, broken_name(path))
     else:
         path.unlink(missing_ok=True)
 

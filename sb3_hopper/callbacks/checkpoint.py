@@ -51,7 +51,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_hopper.callbacks.auc_eval import AUCEvalCallback
 from sb3_hopper.callbacks.diagnostics import PolicyDiagnosticsCallback
 from sb3_hopper.callbacks.train_log import TrainLogCallback
-from sb3_hopper.common.files import read_json, write_atomically
+from sb3_hopper.common.files import broken_name, read_json, write_atomically
 
 CHECKPOINT = "checkpoint"
 FORMAT = "sb3-hopper checkpoint"
@@ -168,10 +168,7 @@ def set_aside(checkpoint: Path) -> Path:
     it is, never found again (:func:`find`) nor removed (:func:`remove`). A file in a checkpoint's place goes into a
     folder of that name, as ``checkpoint.broken-N/checkpoint``: the stopped run's files join it there
     (:func:`set_aside_run`)."""
-    index = 1
-    while (checkpoint.parent / f"{CHECKPOINT}.broken-{index}").exists():
-        index += 1
-    target = checkpoint.parent / f"{CHECKPOINT}.broken-{index}"
+    target = broken_name(checkpoint.parent / CHECKPOINT)
     if checkpoint.is_dir():
         os.rename(checkpoint, target)
     else:

@@ -26,6 +26,14 @@ def temporary_name(path: Path) -> Path:
     return path.with_name(f".{path.name}.tmp{path.suffix}")
 
 
+def broken_name(path: Path) -> Path:
+    """Where something that cannot be used at ``path`` is kept: ``<name>.broken-N`` beside it, the first N free."""
+    index = 1
+    while path.with_name(f"{path.name}.broken-{index}").exists():
+        index += 1
+    return path.with_name(f"{path.name}.broken-{index}")
+
+
 def write_atomically(path: Path, write: Callable[[Path], Any]) -> None:
     """
     Write ``path`` whole or not at all: ``write`` writes a temporary file in the same folder (:func:`temporary_name`),
