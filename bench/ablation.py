@@ -334,6 +334,10 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
         # half the variance, so a step twice as large (the actor's and the critic's rates lin_2e-3)
         "16 envs x 32 steps, learning rates lin_2e-3": {
             "n_envs": 16, "learning_rate": "lin_2e-3", "critic_learning_rate": "lin_2e-3"},
+        # fix6's larger step lost what fix1 kept (finals 1525 and 1737): the noise of the gradient, not the size of
+        # its step, is what fix1 changed. Four times the entry's transitions an update (32 envs x 32 steps), the
+        # rates as the entry's
+        "32 envs x 32 steps (1024 transitions an update)": {"n_envs": 32},
     },
     # Issue 47 (SAC at the front at 100k steps): on SBX (--sac-backend sbx), Walker2d-v4 and Ant-v4 first, 2 seeds a
     # variant; the task's entry is Hopper's on every task (zoo_configs/sac_tuned.yml)
@@ -352,6 +356,9 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
         "5000 random steps, updates from step 5000": {"start_steps": 5000, "learning_starts": 5000},
         "auto alpha and layer-normalised critics": {
             "ent_coef": "auto", "policy_kwargs": "dict(net_arch=[256, 256], layer_norm=True)"},
+        # auto alpha (fix0) and 3-step returns (fix3) each raised Walker2d's AUC on seed 0 (545 and 825 against the
+        # entry's 429): the two together
+        "auto alpha and 3-step returns": {"ent_coef": "auto", "n_steps": 3},
     },
 }  # fmt: skip
 
