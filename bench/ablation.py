@@ -339,6 +339,15 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
         # rates as the entry's
         "32 envs x 32 steps (1024 transitions an update)": {"n_envs": 32},
     },
+    # Issue 48's REINFORCE half (reinforce_tuned keeps 4 of 5 seeds on every task): Walker2d keeps 3 of 5
+    # (benchmark_1m). Each update follows the gradient of 4 complete episodes at a constant rate 1e-3: twice the
+    # episodes an update (GAE's fix1 kept 5 of 5 on Walker2d with twice the transitions), and with the rates decayed
+    # linearly to 0 as well (the decay of the GAE entry). Both stay Monte-Carlo returns of complete episodes
+    "reinforce_tuned": {
+        "8 complete episodes an update": {"n_episodes": 8},
+        "8 complete episodes an update, learning rates decayed linearly to 0 (lin_1e-3)": {
+            "n_episodes": 8, "learning_rate": "lin_1e-3", "critic_learning_rate": "lin_1e-3"},
+    },
     # Issue 47 (SAC at the front at 100k steps): on SBX (--sac-backend sbx), Walker2d-v4 and Ant-v4 first, 2 seeds a
     # variant; the task's entry is Hopper's on every task (zoo_configs/sac_tuned.yml)
     "sac_tuned": {
