@@ -199,6 +199,13 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         "rewards not scaled, action mean squashed, learning rates decayed linearly to 0": {
             "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)",
             **_LR_DECAY},
+        # fix6 hops on every seed (best weights 2335-3150) and loses the hop on two of three while its rates decay
+        # (seed 1: 2401 at 700k steps, 723 at the end): what is deployed, not the updates. The evaluations and the
+        # saved model act with a moving average of the weights, over about the last 100 updates (one an episode);
+        # the raw final is fix6's run of the same seed, whose training this leaves unchanged
+        "fix6, a moving average of the weights acts (ema_decay 0.99)": {
+            "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)",
+            **_LR_DECAY, "ema_decay": 0.99},
     },
     "one_step_ac_online_tuned": {
         "learning rates decayed linearly to 0 (lin_3e-4, lin_1e-3)": {
