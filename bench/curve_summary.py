@@ -30,10 +30,11 @@ def main(argv: list[str] | None = None) -> int:
         marks = ", ".join(f"{returns[np.argmin(np.abs(steps - step))]:.0f}" for step in range(0, int(steps[-1]) + 1, 100_000))
         standing = returns >= args.stand
         first = f"{steps[np.argmax(standing)]:.0f}" if standing.any() else "-"
-        late = returns[steps >= args.after]
+        late = returns[steps >= args.after]  # none where the run is shorter than --after (a 100k SAC run)
+        span = f"{late.min():.0f}-{late.max():.0f}" if late.size else "-"
         print(
             f"| {run['row']} | {run['seed']} | {marks} | {returns.max():.0f} ({steps[np.argmax(returns)]:.0f}) | {first} | "
-            f"{standing.mean():.2f} | {late.min():.0f}-{late.max():.0f} |"
+            f"{standing.mean():.2f} | {span} |"
         )
     return 0
 
