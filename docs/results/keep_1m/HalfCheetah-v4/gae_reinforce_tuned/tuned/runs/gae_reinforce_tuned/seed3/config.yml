@@ -1,0 +1,48 @@
+algo: gae_reinforce_tuned
+env: HalfCheetah-v4
+seed: 3
+n_timesteps: 1000000
+config: null
+vec_env: dummy
+sac_backend: sb3
+hyperparams:
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  n_envs: 8
+  n_steps: 32
+  normalize: true
+  normalize_advantage: true
+  max_grad_norm: 0.5
+  critic_target: lambda_return
+  learning_rate: lin_1e-3
+  critic_learning_rate: lin_1e-3
+  n_critic_updates: 20
+  gamma: 0.99
+  gae_lambda: 0.95
+  policy_kwargs: dict(log_std_init=-1.0, squash_mean=True)
+resolved:
+  learning_rate: LinearSchedule(0.001)
+  critic_learning_rate: LinearSchedule(0.001)
+  n_steps: 32
+  n_episodes: null
+  gamma: 0.99
+  gae_lambda: 0.95
+  critic_target: lambda_return
+  n_critic_updates: 20
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  normalize_advantage: true
+  discounted_policy_gradient: false
+  handle_timeout_termination: true
+  desired_kl: null
+  ema_decay: null
+  tau: null
+  rollout_buffer_class: null
+  rollout_buffer_kwargs: {}
+  tensorboard_log: null
+  policy_kwargs:
+    log_std_init: -1.0
+    squash_mean: true
+  verbose: 0
+  seed: 3
+  device: device(type='cpu')
