@@ -354,6 +354,12 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
         "8 complete episodes an update": {"n_episodes": 8},
         "8 complete episodes an update, learning rates decayed linearly to 0 (lin_1e-3)": {
             "n_episodes": 8, "learning_rate": "lin_1e-3", "critic_learning_rate": "lin_1e-3"},
+        # The entry's Walker2d runs (tuned, seeds 0-1): the KL of an update ten times the GAE entry's (median 2.7-3.1e-3,
+        # at the constant 1e-3) and 0.30-0.56 of the action means out of bounds late. The GAE entry's two keys that
+        # answer these, the squashed mean and the rates decayed linearly to 0, on the entry's 4 episodes an update
+        "action mean squashed into the bounds, learning rates decayed linearly to 0 (lin_1e-3)": {
+            "policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True)", "learning_rate": "lin_1e-3",
+            "critic_learning_rate": "lin_1e-3"},
     },
     # Issue 47 (SAC at the front at 100k steps): on SBX (--sac-backend sbx), Walker2d-v4 and Ant-v4 first, 2 seeds a
     # variant; the task's entry is Hopper's on every task (zoo_configs/sac_tuned.yml)
