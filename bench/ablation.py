@@ -133,6 +133,11 @@ _ONLINE_FIX10 = {
     "n_critic_updates": 4, "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)",
     "learning_rate": "lin_3e-4", "critic_learning_rate": "lin_1e-3",
 }  # fmt: skip
+# The offline actor-critic's fix6 (the online fix10's recipe: rewards not scaled, squashed mean, rates decayed to 0):
+# the base of its later candidates
+_OFFLINE_FIX6 = {
+    "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)", **_LR_DECAY,
+}  # fmt: skip
 STABILITY: dict[str, dict[str, dict[str, Any]]] = {
     "gae_reinforce_tuned": {
         "learning rates decayed linearly to 0 (lin_1e-3)": _LR_DECAY,
@@ -196,16 +201,12 @@ STABILITY: dict[str, dict[str, dict[str, Any]]] = {
         # with the decay
         "rewards not scaled: VecNormalize on observations only, action mean squashed": {
             "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)"},
-        "rewards not scaled, action mean squashed, learning rates decayed linearly to 0": {
-            "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)",
-            **_LR_DECAY},
+        "rewards not scaled, action mean squashed, learning rates decayed linearly to 0": _OFFLINE_FIX6,
         # fix6 hops on every seed (best weights 2335-3150) and loses the hop on two of three while its rates decay
         # (seed 1: 2401 at 700k steps, 723 at the end): what is deployed, not the updates. The evaluations and the
         # saved model act with a moving average of the weights, over about the last 100 updates (one an episode);
         # the raw final is fix6's run of the same seed, whose training this leaves unchanged
-        "fix6, a moving average of the weights acts (ema_decay 0.99)": {
-            "normalize": "dict(norm_obs=True, norm_reward=False)", "policy_kwargs": "dict(squash_mean=True)",
-            **_LR_DECAY, "ema_decay": 0.99},
+        "fix6, a moving average of the weights acts (ema_decay 0.99)": {**_OFFLINE_FIX6, "ema_decay": 0.99},
     },
     "one_step_ac_online_tuned": {
         "learning rates decayed linearly to 0 (lin_3e-4, lin_1e-3)": {
@@ -352,14 +353,12 @@ KEEP: dict[str, dict[str, dict[str, Any]]] = {
     # linearly to 0 as well (the decay of the GAE entry). Both stay Monte-Carlo returns of complete episodes
     "reinforce_tuned": {
         "8 complete episodes an update": {"n_episodes": 8},
-        "8 complete episodes an update, learning rates decayed linearly to 0 (lin_1e-3)": {
-            "n_episodes": 8, "learning_rate": "lin_1e-3", "critic_learning_rate": "lin_1e-3"},
+        "8 complete episodes an update, learning rates decayed linearly to 0 (lin_1e-3)": {"n_episodes": 8, **_LR_DECAY},
         # The entry's Walker2d runs (tuned, seeds 0-1): the KL of an update ten times the GAE entry's (median 2.7-3.1e-3,
         # at the constant 1e-3) and 0.30-0.56 of the action means out of bounds late. The GAE entry's two keys that
         # answer these, the squashed mean and the rates decayed linearly to 0, on the entry's 4 episodes an update
         "action mean squashed into the bounds, learning rates decayed linearly to 0 (lin_1e-3)": {
-            "policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True)", "learning_rate": "lin_1e-3",
-            "critic_learning_rate": "lin_1e-3"},
+            "policy_kwargs": "dict(log_std_init=-1.0, squash_mean=True)", **_LR_DECAY},
     },
     # Issue 47 (SAC at the front at 100k steps): on SBX (--sac-backend sbx), Walker2d-v4 and Ant-v4 first, 2 seeds a
     # variant; the task's entry is Hopper's on every task (zoo_configs/sac_tuned.yml)
